@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.20)
+project(gradnav LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(GRADNAV_NATIVE "Build for this machine's CPU (-march=native); binaries then run only on similar CPUs" ON)
+option(GRADNAV_BUILD_TESTS "Build the Catch2 tests" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+add_compile_options(-Wall -Wextra)
+if(GRADNAV_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+# Every module includes headers as "module/header.h" from the repository root.
+include_directories(${CMAKE_SOURCE_DIR})
+
+enable_testing()
+if(GRADNAV_BUILD_TESTS)
+  find_package(Catch2 2 REQUIRED)
+  include(Catch)
+endif()
+
+# One library per module folder, in dependency order: render <- planning <- sim <- learn <- experiments.
+foreach(module render planning sim learn)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()
+add_subdirectory(experiments)
+if(GRADNAV_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

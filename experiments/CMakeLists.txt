@@ -1,0 +1,14 @@
+find_package(CLI11 QUIET)
+# Programs: the `gradnav` CLI and the benchmarks. Command families are added as their modules land.
+set(GRADNAV_CLI_SOURCES gradnav_main.cpp cli_scene.cpp cli_render.cpp)
+set(GRADNAV_CLI_LIBS gradnav_render)
+if(TARGET gradnav_planning)
+  list(APPEND GRADNAV_CLI_SOURCES cli_plan.cpp)
+  list(APPEND GRADNAV_CLI_LIBS gradnav_planning)
+  target_compile_definitions(gradnav_render INTERFACE GRADNAV_HAVE_PLANNING=1)
+endif()
+add_executable(gradnav ${GRADNAV_CLI_SOURCES})
+target_link_libraries(gradnav PRIVATE ${GRADNAV_CLI_LIBS})
+
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE gradnav_render)

@@ -1,0 +1,68 @@
+#include "render/image_io.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "render/error.h"
+
+namespace gradnav {
+
+cv::Mat rgb_to_mat(const float* rgb, int width, int height) {
+  cv::Mat m(height, width, CV_8UC3);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const float* p = rgb + (std::size_t(y) * width + x) * 3;
+      cv::Vec3b& o = m.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) o[2 - c] = cv::saturate_cast<uchar>(std::clamp(p[c], 0.0f, 1.0f) * 255.0f + 0.5f);
+    }
+  return m;
+}
+
+cv::Mat depth_to_mat(const float* depth, int width, int height, float max_depth) {
+  cv::Mat gray(height, width, CV_8UC1), mask(height, width, CV_8UC1);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const float d = depth[std::size_t(y) * width + x];
+      gray.at<uchar>(y, x) = cv::saturate_cast<uchar>(255.0f * (1.0f - std::clamp(d / max_depth, 0.0f, 1.0f)));
+      mask.at<uchar>(y, x) = d > 0.0f ? 255 : 0;
+    }
+  cv::Mat colour;
+  cv::applyColorMap(gray, colour, cv::COLORMAP_VIRIDIS);
+  cv::Mat out = cv::Mat::zeros(height, width, CV_8UC3);
+  colour.copyTo(out, mask);
+  return out;
+}
+
+cv::Mat rgb_depth_panel(const ImageBatch& batch, int i, float max_depth, int min_width) {
+  const int w = batch.width, h = batch.height;
+  cv::Mat rgb = batch.rgb.empty() ? cv::Mat::zeros(h, w, CV_8UC3) : rgb_to_mat(batch.rgb_of(i), w, h);
+  cv::Mat dep = batch.depth.empty() ? cv::Mat::zeros(h, w, CV_8UC3) : depth_to_mat(batch.depth_of(i), w, h, max_depth);
+  const int scale = std::max(1, (min_width + w - 1) / w);
+  if (scale > 1) {
+    cv::resize(rgb, rgb, cv::Size(w * scale, h * scale), 0, 0, cv::INTER_NEAREST);
+    cv::resize(dep, dep, cv::Size(w * scale, h * scale), 0, 0, cv::INTER_NEAREST);
+  }
+  cv::Mat gap(rgb.rows, 4, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat out;
+  cv::hconcat(std::vector<cv::Mat>{rgb, gap, dep}, out);
+  return out;
+}
+
+void write_image(const std::string& path, const cv::Mat& image) {
+  const std::filesystem::path p(path);
+  if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
+  const std::string tmp = (p.parent_path() / (".tmp." + p.filename().string())).string();
+  bool ok = false;
+  try {
+    ok = cv::imwrite(tmp + p.extension().string(), image);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": cannot write image: " + e.what());
+  }
+  if (!ok) throw Error(path + ": cannot write image (unsupported extension or unwritable folder)");
+  std::filesystem::rename(tmp + p.extension().string(), path);
+}
+
+}  // namespace gradnav

@@ -1,0 +1,416 @@
+#include "render/rasterizer.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <numeric>
+
+#include "render/error.h"
+
+namespace gradnav {
+
+namespace {
+
+constexpr int kTile = 16;                  // tile side, pixels (3DGS)
+constexpr float kLowPass = 0.3f;           // EWA dilation, pixels^2 (3DGS)
+constexpr float kAlphaMax = 0.99f;         // alpha clamp (3DGS)
+constexpr float kAlphaMin = 1.0f / 255.0f; // contributions below are skipped (3DGS)
+constexpr float kTransmittanceMin = 1e-4f; // early stop (3DGS)
+constexpr int kChunk = 128;                // Gaussians per spatial chunk for frustum culling
+
+// Real SH basis constants (Kerbl et al. 2023, as in the reference CUDA rasterizer).
+constexpr float kC1 = 0.4886025119029199f;
+constexpr float kC2[5] = {1.0925484305920792f, -1.0925484305920792f, 0.31539156525252005f, -1.0925484305920792f,
+                          0.5462742152960396f};
+constexpr float kC3[7] = {-0.5900435899266435f, 2.890611442640554f,  -0.4570457994644658f, 0.3731763325901154f,
+                          -0.4570457994644658f, 1.445305721320277f, -0.5900435899266435f};
+
+// Spreads the low 21 bits of v to every third bit (Morton code helper).
+std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+// One Gaussian after projection into a camera.
+struct Splat2D {
+  float u, v;           // centre, continuous pixel coordinates
+  float ca, cb, cc;     // conic (inverse 2D covariance): power = -0.5 (ca dx^2 + cc dy^2) - cb dx dy
+  float opacity;
+  float depth;          // z_C, m
+  float r, g, b;
+  std::int16_t x0, y0, x1, y1;  // pixel rectangle [x0, x1) x [y0, y1) where alpha can reach 1/255
+};
+
+// Per-thread scratch, reused across cameras.
+struct Scratch {
+  std::vector<Splat2D> splats;
+  std::vector<std::uint32_t> keys, order, tmp_keys, tmp_order;
+  std::vector<std::uint32_t> tile_count, tile_offset, tile_items;
+  std::vector<float> acc_T;  // per-pixel transmittance of the current tile
+};
+
+}  // namespace
+
+Eigen::Vector3f eval_sh_color(int degree, const float* sh, const Eigen::Vector3f& dir) {
+  const float x = dir.x(), y = dir.y(), z = dir.z();
+  float basis[16];
+  basis[0] = float(kSH_C0);
+  int K = 1;
+  if (degree >= 1) {
+    basis[1] = -kC1 * y;
+    basis[2] = kC1 * z;
+    basis[3] = -kC1 * x;
+    K = 4;
+  }
+  if (degree >= 2) {
+    const float xx = x * x, yy = y * y, zz = z * z, xy = x * y, yz = y * z, xz = x * z;
+    basis[4] = kC2[0] * xy;
+    basis[5] = kC2[1] * yz;
+    basis[6] = kC2[2] * (2.0f * zz - xx - yy);
+    basis[7] = kC2[3] * xz;
+    basis[8] = kC2[4] * (xx - yy);
+    K = 9;
+    if (degree >= 3) {
+      basis[9] = kC3[0] * y * (3.0f * xx - yy);
+      basis[10] = kC3[1] * xy * z;
+      basis[11] = kC3[2] * y * (4.0f * zz - xx - yy);
+      basis[12] = kC3[3] * z * (2.0f * zz - 3.0f * xx - 3.0f * yy);
+      basis[13] = kC3[4] * x * (4.0f * zz - xx - yy);
+      basis[14] = kC3[5] * z * (xx - yy);
+      basis[15] = kC3[6] * x * (xx - 3.0f * yy);
+      K = 16;
+    }
+  }
+  Eigen::Vector3f c = Eigen::Vector3f::Constant(0.5f);
+  for (int k = 0; k < K; ++k)
+    for (int ch = 0; ch < 3; ++ch) c[ch] += basis[k] * sh[k * 3 + ch];
+  return c.cwiseMax(0.0f);
+}
+
+struct SplatRenderer::Impl {
+  int sh_degree = 0;
+  int K = 1;
+  // Gaussians in Morton order (structure of arrays).
+  std::vector<float> px, py, pz;                       // means, W
+  std::vector<float> s00, s01, s02, s11, s12, s22;     // 3D covariance, W
+  std::vector<float> opacity;
+  std::vector<float> sh;                               // [n][K][3]
+  std::vector<float> cr, cg, cb;                       // colour for degree 0 (view independent)
+  // Chunks of kChunk consecutive Gaussians: bounding sphere of their 3.5-sigma ellipsoids.
+  std::vector<Eigen::Vector4f> chunk_sphere;           // (centre, radius)
+
+  void render_one(const PinholeCamera& cam, const Eigen::Isometry3d& T_WC, const RenderOptions& opt, Scratch& s,
+                  float* rgb, float* depth, float* alpha) const;
+};
+
+SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.sh_degree = cloud.sh_degree;
+  m.K = cloud.num_sh_coeffs();
+  const std::size_t n = cloud.size();
+  // Spatial order: Morton code of the mean in the cloud's bounding box, so chunks are compact for culling.
+  std::vector<std::uint32_t> idx(n);
+  std::iota(idx.begin(), idx.end(), 0u);
+  if (n > 0) {
+    const Eigen::AlignedBox3f box = cloud.bounds();
+    const Eigen::Vector3f lo = box.min();
+    const Eigen::Vector3f ext = (box.max() - box.min()).cwiseMax(1e-6f);
+    std::vector<std::uint64_t> code(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f q = ((cloud.means[i] - lo).cwiseQuotient(ext) * 2097151.0f).cwiseMax(0.0f).cwiseMin(2097151.0f);
+      code[i] = spread3(std::uint64_t(q.x())) | spread3(std::uint64_t(q.y())) << 1 | spread3(std::uint64_t(q.z())) << 2;
+    }
+    std::stable_sort(idx.begin(), idx.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b]; });
+  }
+  auto resize = [n](auto&... v) { (v.resize(n), ...); };
+  resize(m.px, m.py, m.pz, m.s00, m.s01, m.s02, m.s11, m.s12, m.s22, m.opacity, m.cr, m.cg, m.cb);
+  m.sh.resize(n * m.K * 3);
+  std::vector<float> extent(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::size_t i = idx[j];
+    const Eigen::Vector3f& p = cloud.means[i];
+    m.px[j] = p.x();
+    m.py[j] = p.y();
+    m.pz[j] = p.z();
+    const Eigen::Matrix3f R = cloud.rotation(i).toRotationMatrix();
+    const Eigen::Vector3f sc = cloud.scale(i);
+    const Eigen::Matrix3f M = R * sc.asDiagonal();
+    const Eigen::Matrix3f S = M * M.transpose();
+    m.s00[j] = S(0, 0);
+    m.s01[j] = S(0, 1);
+    m.s02[j] = S(0, 2);
+    m.s11[j] = S(1, 1);
+    m.s12[j] = S(1, 2);
+    m.s22[j] = S(2, 2);
+    m.opacity[j] = cloud.opacity(i);
+    std::memcpy(&m.sh[j * m.K * 3], cloud.sh_of(i), sizeof(float) * m.K * 3);
+    const Eigen::Vector3f c0 = eval_sh_color(0, cloud.sh_of(i), Eigen::Vector3f::UnitZ());
+    m.cr[j] = c0.x();
+    m.cg[j] = c0.y();
+    m.cb[j] = c0.z();
+    extent[j] = 3.5f * sc.maxCoeff();
+  }
+  for (std::size_t c0 = 0; c0 < n; c0 += kChunk) {
+    const std::size_t c1 = std::min(n, c0 + kChunk);
+    Eigen::AlignedBox3f box;
+    for (std::size_t j = c0; j < c1; ++j) box.extend(Eigen::Vector3f(m.px[j], m.py[j], m.pz[j]));
+    const Eigen::Vector3f centre = box.center();
+    float r = 0.0f;
+    for (std::size_t j = c0; j < c1; ++j)
+      r = std::max(r, (Eigen::Vector3f(m.px[j], m.py[j], m.pz[j]) - centre).norm() + extent[j]);
+    m.chunk_sphere.emplace_back(centre.x(), centre.y(), centre.z(), r);
+  }
+}
+
+SplatRenderer::~SplatRenderer() = default;
+SplatRenderer::SplatRenderer(SplatRenderer&&) noexcept = default;
+SplatRenderer& SplatRenderer::operator=(SplatRenderer&&) noexcept = default;
+
+std::size_t SplatRenderer::size() const { return impl_->px.size(); }
+int SplatRenderer::sh_degree() const { return impl_->sh_degree; }
+
+void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isometry3d& T_WC,
+                                     const RenderOptions& opt, Scratch& s, float* rgb, float* depth,
+                                     float* alpha) const {
+  const int W = cam.width, H = cam.height;
+  const Eigen::Matrix3f R_CW = T_WC.linear().transpose().cast<float>();
+  const Eigen::Vector3f o_W = T_WC.translation().cast<float>();
+  const Eigen::Vector3f t_CW = -(R_CW * o_W);
+  const float fx = float(cam.fx), fy = float(cam.fy), cx = float(cam.cx), cy = float(cam.cy);
+  // Jacobian clamp of 3DGS: view-space x/z, y/z limited to 1.3x the half field of view.
+  const float lim_x = 1.3f * (0.5f * W / fx + std::abs(cx - 0.5f * W) / fx);
+  const float lim_y = 1.3f * (0.5f * H / fy + std::abs(cy - 0.5f * H) / fy);
+  const float near = opt.near_plane, far = opt.far_plane;
+  // Side planes of the frustum in camera coordinates (normals pointing inward), for chunk culling.
+  const float tl = cx / fx, tr = (W - cx) / fx, tt = cy / fy, tb = (H - cy) / fy;
+  const std::array<Eigen::Vector3f, 4> planes = {
+      Eigen::Vector3f(1.0f, 0.0f, tl).normalized(), Eigen::Vector3f(-1.0f, 0.0f, tr).normalized(),
+      Eigen::Vector3f(0.0f, 1.0f, tt).normalized(), Eigen::Vector3f(0.0f, -1.0f, tb).normalized()};
+
+  // 1. Cull and project.
+  s.splats.clear();
+  const std::size_t n = px.size();
+  for (std::size_t c = 0; c < chunk_sphere.size(); ++c) {
+    const Eigen::Vector4f& sp = chunk_sphere[c];
+    const Eigen::Vector3f pc = R_CW * sp.head<3>() + t_CW;
+    const float r = sp.w();
+    if (pc.z() + r < near || pc.z() - r > far) continue;
+    bool outside = false;
+    for (const auto& pl : planes) outside = outside || pl.dot(pc) < -r;
+    if (outside) continue;
+    const std::size_t j1 = std::min(n, (c + 1) * std::size_t(kChunk));
+    for (std::size_t j = c * kChunk; j < j1; ++j) {
+      const float op = opacity[j];
+      if (op < kAlphaMin) continue;
+      const Eigen::Vector3f p_W(px[j], py[j], pz[j]);
+      const Eigen::Vector3f p_C = R_CW * p_W + t_CW;
+      const float z = p_C.z();
+      if (z < near || z > far) continue;
+      const float iz = 1.0f / z;
+      const float u = fx * p_C.x() * iz + cx, v = fy * p_C.y() * iz + cy;
+      const float xz = std::clamp(p_C.x() * iz, -lim_x, lim_x), yz = std::clamp(p_C.y() * iz, -lim_y, lim_y);
+      // T = J R_CW, J = [[fx/z, 0, -fx x/z^2], [0, fy/z, -fy y/z^2]] (with the clamped x/z, y/z).
+      const float j00 = fx * iz, j02 = -fx * xz * iz, j11 = fy * iz, j12 = -fy * yz * iz;
+      const Eigen::Vector3f t0 = j00 * R_CW.row(0).transpose() + j02 * R_CW.row(2).transpose();
+      const Eigen::Vector3f t1 = j11 * R_CW.row(1).transpose() + j12 * R_CW.row(2).transpose();
+      // Sigma t for t = t0, t1 (Sigma symmetric).
+      const float a0 = s00[j] * t0.x() + s01[j] * t0.y() + s02[j] * t0.z();
+      const float a1 = s01[j] * t0.x() + s11[j] * t0.y() + s12[j] * t0.z();
+      const float a2 = s02[j] * t0.x() + s12[j] * t0.y() + s22[j] * t0.z();
+      const float b0 = s00[j] * t1.x() + s01[j] * t1.y() + s02[j] * t1.z();
+      const float b1 = s01[j] * t1.x() + s11[j] * t1.y() + s12[j] * t1.z();
+      const float b2 = s02[j] * t1.x() + s12[j] * t1.y() + s22[j] * t1.z();
+      const float c00 = t0.x() * a0 + t0.y() * a1 + t0.z() * a2 + kLowPass;
+      const float c01 = t1.x() * a0 + t1.y() * a1 + t1.z() * a2;
+      const float c11 = t1.x() * b0 + t1.y() * b1 + t1.z() * b2 + kLowPass;
+      const float det = c00 * c11 - c01 * c01;
+      if (!(det > 0.0f)) continue;
+      // Pixels where op * exp(-q/2) >= 1/255, i.e. the Mahalanobis q <= 2 ln(255 op): the exact support of the
+      // 1/255 skip rule, so binning drops nothing the brute-force definition would composite.
+      const float qmax = 2.0f * std::log(op / kAlphaMin);
+      const float rx = std::sqrt(qmax * c00), ry = std::sqrt(qmax * c11);  // exact extents along u and v
+      // Pixel x (centre x + 0.5) can be reached when |x + 0.5 - u| <= rx. Clamp in float before converting.
+      const int x0 = int(std::clamp(std::ceil(u - rx - 0.5f), 0.0f, float(W)));
+      const int x1 = int(std::clamp(std::floor(u + rx - 0.5f) + 1.0f, 0.0f, float(W)));
+      const int y0 = int(std::clamp(std::ceil(v - ry - 0.5f), 0.0f, float(H)));
+      const int y1 = int(std::clamp(std::floor(v + ry - 0.5f) + 1.0f, 0.0f, float(H)));
+      if (x0 >= x1 || y0 >= y1) continue;
+      Splat2D sp2;
+      sp2.u = u;
+      sp2.v = v;
+      const float idet = 1.0f / det;
+      sp2.ca = c11 * idet;
+      sp2.cb = -c01 * idet;
+      sp2.cc = c00 * idet;
+      sp2.opacity = op;
+      sp2.depth = z;
+      if (sh_degree == 0) {
+        sp2.r = cr[j];
+        sp2.g = cg[j];
+        sp2.b = cb[j];
+      } else {
+        const Eigen::Vector3f col = eval_sh_color(sh_degree, &sh[j * K * 3], (p_W - o_W).normalized());
+        sp2.r = col.x();
+        sp2.g = col.y();
+        sp2.b = col.z();
+      }
+      sp2.x0 = std::int16_t(x0);
+      sp2.x1 = std::int16_t(x1);
+      sp2.y0 = std::int16_t(y0);
+      sp2.y1 = std::int16_t(y1);
+      s.splats.push_back(sp2);
+    }
+  }
+
+  // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
+  // ties keep the Morton order, so the result does not depend on anything but the inputs.
+  const std::size_t m = s.splats.size();
+  s.keys.resize(m);
+  s.order.resize(m);
+  s.tmp_keys.resize(m);
+  s.tmp_order.resize(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    std::memcpy(&s.keys[i], &s.splats[i].depth, 4);
+    s.order[i] = std::uint32_t(i);
+  }
+  for (int shift = 0; shift < 32; shift += 11) {
+    std::uint32_t count[2049] = {0};
+    for (std::size_t i = 0; i < m; ++i) ++count[((s.keys[i] >> shift) & 2047u) + 1];
+    for (int b = 0; b < 2048; ++b) count[b + 1] += count[b];
+    for (std::size_t i = 0; i < m; ++i) {
+      const std::uint32_t dst = count[(s.keys[i] >> shift) & 2047u]++;
+      s.tmp_keys[dst] = s.keys[i];
+      s.tmp_order[dst] = s.order[i];
+    }
+    s.keys.swap(s.tmp_keys);
+    s.order.swap(s.tmp_order);
+  }
+
+  // 3. Tile binning: walking the splats in depth order fills each tile's list already sorted front to back.
+  const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile, num_tiles = tiles_x * tiles_y;
+  s.tile_count.assign(num_tiles + 1, 0);
+  for (std::size_t i = 0; i < m; ++i) {
+    const Splat2D& g = s.splats[i];
+    for (int ty = g.y0 / kTile; ty <= (g.y1 - 1) / kTile; ++ty)
+      for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx) ++s.tile_count[ty * tiles_x + tx + 1];
+  }
+  s.tile_offset.resize(num_tiles + 1);
+  s.tile_offset[0] = 0;
+  for (int t = 0; t < num_tiles; ++t) s.tile_offset[t + 1] = s.tile_offset[t] + s.tile_count[t + 1];
+  s.tile_items.resize(s.tile_offset[num_tiles]);
+  for (int t = 0; t < num_tiles; ++t) s.tile_count[t] = s.tile_offset[t];
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::uint32_t i = s.order[k];
+    const Splat2D& g = s.splats[i];
+    for (int ty = g.y0 / kTile; ty <= (g.y1 - 1) / kTile; ++ty)
+      for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx) s.tile_items[s.tile_count[ty * tiles_x + tx]++] = i;
+  }
+
+  // 4. Front-to-back compositing, tile by tile. Splat-major within a tile (each splat visits only the pixels
+  // of its rectangle); every pixel still sees the splats in depth order, so this equals the per-pixel loop.
+  const Eigen::Vector3f bg = opt.background;
+  constexpr int kTilePixels = kTile * kTile;
+  float T[kTilePixels], accR[kTilePixels], accG[kTilePixels], accB[kTilePixels], accD[kTilePixels];
+  for (int ty = 0; ty < tiles_y; ++ty) {
+    for (int tx = 0; tx < tiles_x; ++tx) {
+      const int px0 = tx * kTile, py0 = ty * kTile;
+      const int pw = std::min(kTile, W - px0), ph = std::min(kTile, H - py0);
+      for (int k = 0; k < kTilePixels; ++k) {
+        T[k] = 1.0f;
+        accR[k] = accG[k] = accB[k] = accD[k] = 0.0f;
+      }
+      int live = pw * ph;  // pixels still accumulating
+      const int tile = ty * tiles_x + tx;
+      for (std::uint32_t it = s.tile_offset[tile]; it < s.tile_offset[tile + 1] && live > 0; ++it) {
+        const Splat2D& g = s.splats[s.tile_items[it]];
+        const int gx0 = std::max<int>(g.x0, px0), gx1 = std::min<int>(g.x1, px0 + pw);
+        const int gy0 = std::max<int>(g.y0, py0), gy1 = std::min<int>(g.y1, py0 + ph);
+        for (int y = gy0; y < gy1; ++y) {
+          const float dy = float(y) + 0.5f - g.v;
+          const int row = (y - py0) * kTile;
+          for (int x = gx0; x < gx1; ++x) {
+            const int k = row + (x - px0);
+            if (T[k] < 0.0f) continue;  // this pixel has stopped
+            const float dx = float(x) + 0.5f - g.u;
+            const float power = -0.5f * (g.ca * dx * dx + g.cc * dy * dy) - g.cb * dx * dy;
+            if (power > 0.0f) continue;
+            const float a = std::min(kAlphaMax, g.opacity * std::exp(power));
+            if (a < kAlphaMin) continue;
+            const float Tk = T[k];
+            const float test_T = Tk * (1.0f - a);
+            if (test_T < kTransmittanceMin) {
+              T[k] = -Tk;  // stopped; keep |T| as the final transmittance
+              --live;
+              continue;
+            }
+            const float w = a * Tk;
+            accR[k] += g.r * w;
+            accG[k] += g.g * w;
+            accB[k] += g.b * w;
+            accD[k] += g.depth * w;
+            T[k] = test_T;
+          }
+        }
+      }
+      for (int y = 0; y < ph; ++y) {
+        for (int x = 0; x < pw; ++x) {
+          const int k = y * kTile + x;
+          const float Tf = std::abs(T[k]);
+          const std::size_t p = std::size_t(py0 + y) * W + (px0 + x);
+          if (rgb) {
+            rgb[3 * p + 0] = accR[k] + Tf * bg.x();
+            rgb[3 * p + 1] = accG[k] + Tf * bg.y();
+            rgb[3 * p + 2] = accB[k] + Tf * bg.z();
+          }
+          const float acc = 1.0f - Tf;
+          if (depth) depth[p] = acc > 0.0f ? accD[k] / acc : 0.0f;
+          if (alpha) alpha[p] = acc;
+        }
+      }
+    }
+  }
+}
+
+void SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen::Isometry3d>& T_WC, ImageBatch* out,
+                           const RenderOptions& options) const {
+  camera.validate("render camera");
+  out->num_images = int(T_WC.size());
+  out->width = camera.width;
+  out->height = camera.height;
+  const std::size_t P = out->pixels();
+  out->rgb.assign(options.rgb ? P * 3 * T_WC.size() : 0, 0.0f);
+  out->depth.assign(options.depth ? P * T_WC.size() : 0, 0.0f);
+  out->alpha.assign(options.alpha ? P * T_WC.size() : 0, 0.0f);
+  for (const auto& T : T_WC)
+    if (!T.matrix().allFinite()) throw Error("render: camera pose T_WC has non-finite entries");
+  const int threads = options.num_threads > 0 ? options.num_threads : omp_get_max_threads();
+  const int n = int(T_WC.size());
+#pragma omp parallel num_threads(std::max(1, std::min(threads, n)))
+  {
+    Scratch scratch;
+#pragma omp for schedule(dynamic, 1)
+    for (int i = 0; i < n; ++i) {
+      impl_->render_one(camera, T_WC[i], options, scratch, options.rgb ? out->rgb.data() + P * 3 * i : nullptr,
+                        options.depth ? out->depth.data() + P * i : nullptr,
+                        options.alpha ? out->alpha.data() + P * i : nullptr);
+    }
+  }
+}
+
+ImageBatch SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen::Isometry3d>& T_WC,
+                                 const RenderOptions& options) const {
+  ImageBatch out;
+  render(camera, T_WC, &out, options);
+  return out;
+}
+
+}  // namespace gradnav

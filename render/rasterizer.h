@@ -1,0 +1,72 @@
+// CPU 3D Gaussian Splatting forward pass (Kerbl et al. 2023), batched over camera poses.
+//
+// Per camera: frustum culling; EWA projection of each 3D covariance with the 0.3-pixel low-pass dilation;
+// view-dependent colour from SH (degree 0-3); 16x16 tile binning; per-tile front-to-back depth sort;
+// alpha compositing with alpha clamped to 0.99, contributions below 1/255 skipped, early stop once the
+// transmittance falls below 1e-4.
+//
+// Outputs per camera, row-major [height, width] (row 0 = top), in ImageBatch:
+//   rgb   [N, H, W, 3]  composited colour + T_final * background
+//   depth [N, H, W]     alpha-normalized expected depth along the optical axis (z_C), metres; 0 where alpha = 0
+//   alpha [N, H, W]     accumulated opacity, 1 - T_final
+// Each camera is rendered by one thread with a fixed operation order, so results are bit-identical for any
+// thread count. The renderer keeps a reference to nothing: it copies what it needs from the cloud.
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "render/camera.h"
+#include "render/gaussian_cloud.h"
+
+namespace gradnav {
+
+struct RenderOptions {
+  Eigen::Vector3f background = Eigen::Vector3f::Zero();
+  bool rgb = true;
+  bool depth = true;
+  bool alpha = true;
+  float near_plane = 0.05f;  // m; Gaussians closer than this to the camera are culled
+  float far_plane = 100.0f;  // m
+  int num_threads = 0;       // 0 = all cores (omp_get_max_threads)
+};
+
+struct ImageBatch {
+  int num_images = 0, width = 0, height = 0;
+  std::vector<float> rgb, depth, alpha;  // empty when not requested
+  std::size_t pixels() const { return std::size_t(width) * height; }
+  const float* rgb_of(int i) const { return rgb.data() + std::size_t(i) * pixels() * 3; }
+  const float* depth_of(int i) const { return depth.data() + std::size_t(i) * pixels(); }
+  const float* alpha_of(int i) const { return alpha.data() + std::size_t(i) * pixels(); }
+};
+
+class SplatRenderer {
+ public:
+  explicit SplatRenderer(const GaussianCloud& cloud);
+  ~SplatRenderer();
+  SplatRenderer(SplatRenderer&&) noexcept;
+  SplatRenderer& operator=(SplatRenderer&&) noexcept;
+
+  // Renders one image per camera pose T_WC (p_W = T_WC p_C, OpenCV camera axes) into `out`, resizing it.
+  void render(const PinholeCamera& camera, const std::vector<Eigen::Isometry3d>& T_WC, ImageBatch* out,
+              const RenderOptions& options = {}) const;
+  ImageBatch render(const PinholeCamera& camera, const std::vector<Eigen::Isometry3d>& T_WC,
+                    const RenderOptions& options = {}) const;
+
+  std::size_t size() const;
+  int sh_degree() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Evaluates the view-dependent colour of SH coefficients `sh` ([K][3], degree 0-3) for a unit direction
+// `dir` from the camera centre to the Gaussian (world frame): 0.5 + sum_k c_k Y_k(dir), clamped at 0.
+Eigen::Vector3f eval_sh_color(int degree, const float* sh, const Eigen::Vector3f& dir);
+
+}  // namespace gradnav

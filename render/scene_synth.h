@@ -1,0 +1,42 @@
+// Procedural scene synthesis: an indoor room (~16 m x 6 m x 3 m) with textured floor, walls and ceiling, a
+// square gate, and distractor objects or unstructured obstacles, as a GaussianCloud plus its SceneSpec.
+// Deterministic from the seed. Writes standard PLY scenes, so they open in common splat viewers.
+//
+// Named scenes (paper Sec. IV-C; coordinates from reference §6, training frame = W):
+//   gate_left, gate_mid, gate_right   gate at y ~ +1, 0, -1.2 m (x ~ 6 m), each with its own distractors
+//   long_traj_mid, long_traj_right    the gate followed by unstructured obstacles along a ~20 m course with
+//                                     four waypoints
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "render/gaussian_cloud.h"
+#include "render/scene.h"
+
+namespace gradnav {
+
+struct SynthOptions {
+  int seed = 1;
+  // Approximate total number of Gaussians; the default gives tens of thousands. Up to ~1M for scaling tests.
+  int target_gaussians = 40000;
+  int sh_degree = 0;  // degree of the written SH (higher coefficients are small view-dependent variation)
+};
+
+struct SynthScene {
+  SceneSpec spec;
+  GaussianCloud cloud;
+};
+
+std::vector<std::string> named_scene_names();
+bool is_named_scene(const std::string& name);
+// Throws gradnav::Error listing the valid names for an unknown one.
+SynthScene synthesize_scene(const std::string& name, const SynthOptions& options = {});
+// Writes <dir>/<name>.ply and <dir>/<name>.yaml; returns the YAML path.
+std::string write_scene(const SynthScene& scene, const std::string& dir);
+
+// Resolves --scene arguments: a path to a scene YAML, or a named scene, which is synthesized into
+// `cache_dir` (default: $GRADNAV_SCENE_DIR or ./scenes) on first use. Returns the YAML path.
+std::string resolve_scene(const std::string& name_or_yaml, const std::string& cache_dir = "");
+
+}  // namespace gradnav

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs every Debian package gradnav needs. Idempotent: when all are present it only checks.
+set -euo pipefail
+PKGS=(
+  build-essential cmake ninja-build ccache pkg-config
+  libeigen3-dev libceres-dev libompl-dev libfcl-dev liboctomap-dev
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
+  libopencv-dev libtorch-dev libopenblas0-openmp libgloo-dev
+  libtbb-dev libyaml-cpp-dev libcli11-dev libnanoflann-dev catch2
+)
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[setup] installing: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "[setup] all ${#PKGS[@]} packages present"
+fi
+# LibTorch's BLAS: OpenBLAS's OpenMP build is 2-3x faster than ATLAS here and does not oversubscribe.
+lib=$(ls /usr/lib/x86_64-linux-gnu/openblas-openmp/libblas.so.3 2>/dev/null || true)
+if [ -n "$lib" ] && [ "$(update-alternatives --query libblas.so.3-x86_64-linux-gnu 2>/dev/null | awk '/^Value:/{print $2}')" != "$lib" ]; then
+  ${SUDO:-} update-alternatives --set libblas.so.3-x86_64-linux-gnu "$lib" >/dev/null || true
+fi

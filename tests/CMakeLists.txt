@@ -1,0 +1,12 @@
+# One test executable per module; tests/<module>/*.cpp, sharing one Catch2 main.
+add_library(gradnav_test_main STATIC test_main.cpp)
+target_link_libraries(gradnav_test_main PUBLIC Catch2::Catch2)
+foreach(module render planning sim learn)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp)
+  if(_srcs AND TARGET gradnav_${module})
+    add_executable(test_${module} ${_srcs})
+    target_link_libraries(test_${module} PRIVATE gradnav_test_main gradnav_${module})
+    target_compile_definitions(test_${module} PRIVATE GRADNAV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+    catch_discover_tests(test_${module} TEST_PREFIX "${module}: " PROPERTIES TIMEOUT 600)
+  endif()
+endforeach()
