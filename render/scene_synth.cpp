@@ -9,8 +9,8 @@
 //   props          distractors (gate scenes) kept >= 0.6 m from the route's straight segments; unstructured
 //                  obstacles (long scenes) kept >= 0.5 m from them and mostly within ~1.3 m, so the route weaves
 //                  past them. Clearances count each Gaussian's 3-sigma extent.
-// Every surface is a jittered grid of flat, disc-like Gaussians (in-plane sigma 0.7x the grid spacing, normal
-// sigma <= 1 cm, opacity 0.97) whose thin axis is the surface normal. Lighting is baked into the colours (no
+// Every surface is a jittered grid of flat, disc-like Gaussians (in-plane sigma 0.8x the grid spacing, normal
+// sigma <= 1 cm, opacity 0.99) whose thin axis is the surface normal. Lighting is baked into the colours (no
 // light transport in 3DGS): soft ambient occlusion in corners and a fixed key light on props.
 //
 // Determinism: two std::mt19937_64 streams, one for the layout (props) and one for the per-Gaussian jitter,
@@ -139,7 +139,7 @@ class Builder {
   // One disc in the plane of the orthonormal tangents t1, t2 (sigmas s1, s2); the thin axis is t1 x t2.
   // `gloss` > 0 adds a view-dependent SH degree-1 term (a sheen that brightens steep views of the surface).
   void splat(const Vector3d& p, const Vector3d& t1, const Vector3d& t2, double s1, double s2, Vector3d color,
-             double gloss = 0.0, double opacity = 0.97) {
+             double gloss = 0.0, double opacity = 0.99) {
     ++count_;
     if (!cloud_) return;
     const Vector3d n = t1.cross(t2).normalized();
@@ -175,7 +175,16 @@ class Builder {
         const double a = std::clamp((i + 0.5 + jitter()) * du, 0.0, Lu);
         const double b = std::clamp((j + 0.5 + jitter()) * dv, 0.0, Lv);
         const Vector3d p = o + a * U + b * V;
-        splat(p, U, V, sigma_ * du, sigma_ * dv, cloud_ ? color(a, b, p) : Vector3d::Zero(), gloss);
+        // The colour is the texture averaged over the Gaussian's cell (3 x 3 samples), so features thinner
+        // than the spacing (grout, seams, rails) blend in instead of aliasing into dotted lines.
+        Vector3d c = Vector3d::Zero();
+        if (cloud_)
+          for (int sj = -1; sj <= 1; ++sj)
+            for (int si = -1; si <= 1; ++si) {
+              const double aa = std::clamp(a + si * du / 3, 0.0, Lu), bb = std::clamp(b + sj * dv / 3, 0.0, Lv);
+              c += color(aa, bb, o + aa * U + bb * V) / 9.0;
+            }
+        splat(p, U, V, sigma_ * du, sigma_ * dv, c, gloss);
       }
   }
 
@@ -183,7 +192,7 @@ class Builder {
   GaussianCloud* cloud_;
   Rng jitter_;
   std::size_t count_ = 0;
-  double sigma_ = 0.7, jitter_amp_ = 0.5;
+  double sigma_ = 0.8, jitter_amp_ = 0.4;
 };
 
 // A fixed key light for props (from above, slightly toward the start so camera-facing faces are lit).
@@ -722,8 +731,8 @@ struct RoomTexture {
   // u along the wall, z up; d_edge = distance to the nearest vertical corner.
   Vector3d wall(int w, double u, double z, double d_edge) const {
     Vector3d c = wall_color[w];
-    if (z < 0.12) c = Vector3d(0.17, 0.15, 0.14);
-    else if (z < 0.95) {
+    if (z < 0.15) c = Vector3d(0.17, 0.15, 0.14);
+    else if (z < 0.92) {
       c *= 0.75;
       if (frac(u / 0.3) < 0.08) c *= 0.8;  // boards
     } else if (z < 1.0) {
@@ -873,7 +882,7 @@ SynthScene synthesize_scene(const std::string& name, const SynthOptions& options
     const double sp_gate = std::max(sp / 4, std::min(0.025, sp / 2));
     B.set_footprint(0.6, 0.3);
     emit_prop(B, gate_prop, sp_gate, seed + 3);
-    B.set_footprint(0.7, 0.5);
+    B.set_footprint(0.8, 0.4);
     for (std::size_t i = 0; i < props.size(); ++i) emit_prop(B, props[i], sp / 1.5, seed + 100 + i);
     return B.count();
   };

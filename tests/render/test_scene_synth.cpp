@@ -6,10 +6,15 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <thread>
 
+#include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
+#include "render/conventions.h"
 #include "render/error.h"
+#include "render/image_io.h"
+#include "render/rasterizer.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"
 
@@ -357,4 +362,76 @@ TEST_CASE("resolve_scene passes YAML paths through and synthesizes named scenes 
   CHECK(fs::last_write_time(spec.splat_path) == written);
   // An existing file is returned as-is whatever its extension.
   CHECK(resolve_scene(spec.splat_path, dir.path.string()) == spec.splat_path);
+}
+
+// Not a test: regenerates the figures in docs/scenes/ (run `test_render "[.figures]"`). First-person views from
+// each scene's start with the default camera mount, and top views of the Gaussians with the route drawn in.
+TEST_CASE("scene figures for docs/scenes", "[.figures]") {
+  const fs::path out = fs::path(GRADNAV_TEST_DATA_DIR) / ".." / ".." / "docs" / "scenes";
+  fs::create_directories(out);
+  for (const auto& name : named_scene_names()) {
+    const SynthScene s = synthesize_scene(name);
+    const SplatRenderer renderer(s.cloud);
+    const Eigen::Isometry3d T_WC =
+        pose_T_WB(s.spec.start_W, quat_from_rpy(0, 0, s.spec.start_yaw)) * default_camera_mount_T_BC();
+    for (int width : {64, 256}) {
+      const PinholeCamera cam = PinholeCamera::paper_drone(width, width * 9 / 16);
+      const ImageBatch b = renderer.render(cam, {T_WC});
+      cv::Mat img = rgb_to_mat(b.rgb_of(0), b.width, b.height);
+      if (width == 64) cv::resize(img, img, cv::Size(256, 144), 0, 0, cv::INTER_NEAREST);
+      write_image((out / (name + "_" + std::to_string(b.width) + "x" + std::to_string(b.height) + ".png")).string(), img);
+    }
+    // Top view: everything below the ceiling, seen from 30 m above (image right = +x, image up = +y).
+    GaussianCloud below;
+    below.sh_degree = s.cloud.sh_degree;
+    for (std::size_t i = 0; i < s.cloud.size(); ++i)
+      if (s.cloud.means[i].z() < 2.9f)
+        below.add(s.cloud.means[i], s.cloud.scale(i), s.cloud.rotation(i), s.cloud.opacity(i), s.cloud.base_color(i));
+    const PinholeCamera top = PinholeCamera::from_fov(800, 300, 2 * std::atan(8.5 / 30) * 180 / M_PI,
+                                                      2 * std::atan(3.1875 / 30) * 180 / M_PI);
+    Eigen::Isometry3d T_WT = Eigen::Isometry3d::Identity();
+    T_WT.linear().col(0) = Vector3d::UnitX();
+    T_WT.linear().col(1) = -Vector3d::UnitY();
+    T_WT.linear().col(2) = -Vector3d::UnitZ();
+    T_WT.translation() = Vector3d(6, 0, 30);
+    const ImageBatch tb = SplatRenderer(below).render(top, {T_WT});
+    cv::Mat img = rgb_to_mat(tb.rgb_of(0), tb.width, tb.height);
+    auto px = [&](const Vector3d& p_W) {
+      const Vector3d p_C = T_WT.inverse() * p_W;
+      return cv::Point(int(top.fx * p_C.x() / p_C.z() + top.cx), int(top.fy * p_C.y() / p_C.z() + top.cy));
+    };
+    const auto route = s.spec.route_W();
+    for (std::size_t k = 0; k + 1 < route.size(); ++k)
+      cv::line(img, px(route[k]), px(route[k + 1]), cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
+    for (const auto& p : route) cv::circle(img, px(p), 5, cv::Scalar(0, 0, 0), -1, cv::LINE_AA);
+    cv::circle(img, px(s.spec.start_W), 6, cv::Scalar(0, 200, 0), -1, cv::LINE_AA);
+    write_image((out / (name + "_top.png")).string(), img);
+  }
+}
+
+TEST_CASE("concurrent resolve_scene calls all see complete files", "[scene_synth]") {
+  TempDir dir("concurrent");
+  std::vector<std::string> results(4);
+  std::vector<std::size_t> counts(4, 0);
+  std::vector<std::string> errors(4);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      try {
+        results[t] = resolve_scene("gate_right", dir.path.string());
+        counts[t] = read_ply(SceneSpec::load(results[t]).splat_path).size();
+      } catch (const std::exception& e) {
+        errors[t] = e.what();
+      }
+    });
+  for (auto& th : threads) th.join();
+  const std::size_t expected = synthesize_scene("gate_right").cloud.size();
+  for (int t = 0; t < 4; ++t) {
+    INFO("thread " << t << ": " << errors[t]);
+    CHECK(errors[t].empty());
+    CHECK(counts[t] == expected);
+  }
+  std::size_t entries = 0;
+  for (auto it = fs::directory_iterator(dir.path); it != fs::directory_iterator(); ++it) ++entries;
+  CHECK(entries == 2);  // the PLY and the YAML, no leftovers
 }
