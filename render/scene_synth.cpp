@@ -152,6 +152,9 @@ class Builder {
     cloud_->add(p.cast<float>(), Vector3f(float(s1), float(s2), float(thin)),
                 Eigen::Quaternionf(Eigen::Quaterniond(R).normalized().cast<float>()), float(opacity),
                 color.cast<float>());
+    // The disc's normal goes into the PLY's nx ny nz (viewers expect the INRIA layout; tools can use it).
+    if (cloud_->normals.size() == cloud_->size()) cloud_->normals.back() = n.cast<float>();
+    else cloud_->normals.push_back(n.cast<float>());
     const int K = cloud_->num_sh_coeffs();
     if (K > 1) {
       float* sh = cloud_->sh.data() + (cloud_->size() - 1) * std::size_t(K) * 3;
@@ -896,6 +899,7 @@ SynthScene synthesize_scene(const std::string& name, const SynthOptions& options
   out.cloud.log_scales.reserve(n);
   out.cloud.rotations.reserve(n);
   out.cloud.opacity_logits.reserve(n);
+  out.cloud.normals.reserve(n);
   out.cloud.sh.reserve(n * out.cloud.num_sh_coeffs() * 3);
   build(sp, &out.cloud);
   return out;

@@ -54,7 +54,8 @@ bool same_cloud(const GaussianCloud& a, const GaussianCloud& b) {
     return x.size() == y.size() && (x.empty() || std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) == 0);
   };
   return a.sh_degree == b.sh_degree && eq(a.means, b.means) && eq(a.log_scales, b.log_scales) &&
-         eq(a.rotations, b.rotations) && eq(a.opacity_logits, b.opacity_logits) && eq(a.sh, b.sh);
+         eq(a.rotations, b.rotations) && eq(a.opacity_logits, b.opacity_logits) && eq(a.sh, b.sh) &&
+         eq(a.normals, b.normals);
 }
 
 bool is_gate_orange(const Vector3f& c) { return c.x() > 0.6 && c.y() < 0.5 && c.z() < 0.2 && c.x() > 1.8 * c.y(); }
@@ -217,6 +218,7 @@ TEST_CASE("the room is textured: varied floor, a distinct colour per wall", "[sc
 
 TEST_CASE("surfaces are flat discs with their thin axis along the surface normal", "[scene_synth]") {
   const SynthScene s = synthesize_scene("gate_left");
+  REQUIRE(s.cloud.normals.size() == s.cloud.size());
   std::size_t checked = 0;
   for (std::size_t i = 0; i < s.cloud.size(); ++i) {
     const Vector3d m = s.cloud.means[i].cast<double>();
@@ -229,6 +231,7 @@ TEST_CASE("surfaces are flat discs with their thin axis along the surface normal
     CHECK(sc.z() <= 0.0101f);
     CHECK(sc.z() < 0.5f * std::min(sc.x(), sc.y()));
     CHECK(std::fabs(thin_axis.dot(normal)) > 0.999);
+    CHECK(std::fabs(s.cloud.normals[i].cast<double>().dot(normal)) > 0.999);  // written as nx ny nz
     CHECK(s.cloud.opacity(i) > 0.9f);
     ++checked;
   }
@@ -434,4 +437,30 @@ TEST_CASE("concurrent resolve_scene calls all see complete files", "[scene_synth
   std::size_t entries = 0;
   for (auto it = fs::directory_iterator(dir.path); it != fs::directory_iterator(); ++it) ++entries;
   CHECK(entries == 2);  // the PLY and the YAML, no leftovers
+}
+
+TEST_CASE("surfaces have no holes seen from 1 m or more inside the room", "[scene_synth]") {
+  const SynthScene s = synthesize_scene("long_traj_mid");
+  const SplatRenderer renderer(s.cloud);
+  // Body poses (position, roll/pitch/yaw) looking at each wall, the floor and the ceiling from 1-3 m.
+  const std::vector<std::pair<Vector3d, Vector3d>> poses = {
+      {{13.0, 0.5, 1.5}, {0, 0, 0}},            // far wall (+x) at 1 m
+      {{-1.0, -1.0, 1.5}, {0, 0, M_PI}},        // back wall (-x) at 1 m
+      {{3.0, 2.0, 1.2}, {0, 0, M_PI / 2}},      // left wall (+y) at 1 m
+      {{9.0, -1.0, 2.0}, {0, 0.3, -M_PI / 2}},  // right wall (-y) at 2 m, tilted down
+      {{2.0, 0.0, 1.0}, {0, 1.4, 0.5}},         // floor from 1 m
+      {{8.0, 1.0, 1.5}, {0, -1.3, 2.0}},        // ceiling from 1.5 m
+      {{12.5, -2.0, 2.0}, {0, 0.4, -2.4}},      // a corner
+  };
+  std::vector<Eigen::Isometry3d> T_WC;
+  for (const auto& [p, rpy] : poses)
+    T_WC.push_back(pose_T_WB(p, quat_from_rpy(rpy.x(), rpy.y(), rpy.z())) * default_camera_mount_T_BC());
+  for (int width : {64, 256}) {
+    const ImageBatch b = renderer.render(PinholeCamera::paper_drone(width, width * 9 / 16), T_WC);
+    for (int i = 0; i < b.num_images; ++i) {
+      const float* a = b.alpha_of(i);
+      INFO("view " << i << " at " << width << " px");
+      CHECK(*std::min_element(a, a + b.pixels()) > 0.95f);
+    }
+  }
 }
