@@ -6,6 +6,12 @@
 //   gate_left, gate_mid, gate_right   gate at y ~ +1, 0, -1.2 m (x ~ 6 m), each with its own distractors
 //   long_traj_mid, long_traj_right    the gate followed by unstructured obstacles along a ~20 m course with
 //                                     four waypoints
+// Room interior x in [-2, 14], y in [-3, 3], z in [0, 3] m; SceneSpec::bounds_W (the flyable box) is
+// x in [-1.5, 13.5], y in [-2.5, 2.5], z in [0.3, 2.7]. Gate: clear opening 1.1 m, bars 0.15 m, normal +x, its
+// centre = the gate waypoint. Guarantees at the default size and above (tests/render/test_scene_synth.cpp):
+// every route point (start, waypoints, goal) is >= 0.5 m from every Gaussian's 3-sigma ellipsoid; distractors
+// are >= 0.6 m (long courses' obstacles >= 0.5 m) from the straight route segments. The layout depends on the
+// seed only; target_gaussians changes the surface density. Details and figures: docs/scenes/README.md.
 #pragma once
 
 #include <string>
@@ -18,7 +24,8 @@ namespace gradnav {
 
 struct SynthOptions {
   int seed = 1;
-  // Approximate total number of Gaussians; the default gives tens of thousands. Up to ~1M for scaling tests.
+  // Approximate total number of Gaussians (within a few %); the default gives tens of thousands. Up to ~1M for
+  // scaling tests; [2000, 2000000] accepted, else gradnav::Error.
   int target_gaussians = 40000;
   int sh_degree = 0;  // degree of the written SH (higher coefficients are small view-dependent variation)
 };
