@@ -37,7 +37,8 @@ endif()
 
 # One library per module folder, in dependency order: render <- planning <- sim <- learn <- experiments.
 foreach(module render planning sim learn)
-  if(EXISTS ${CMAKE_SOURCE_DIR}/${module}/CMakeLists.txt)
+  option(GRADNAV_WITH_${module} "Build the ${module}/ module" ON)
+  if(GRADNAV_WITH_${module} AND EXISTS ${CMAKE_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
 endforeach()

@@ -2,3 +2,9 @@ file(GLOB GRADNAV_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 add_library(gradnav_render STATIC ${GRADNAV_RENDER_SOURCES})
 target_link_libraries(gradnav_render PUBLIC Eigen3::Eigen yaml-cpp OpenMP::OpenMP_CXX ${OpenCV_LIBS})
 target_include_directories(gradnav_render PUBLIC ${OpenCV_INCLUDE_DIRS})
+# The compositing kernel is written for 16-lane vectors: let the compiler use 512-bit registers when it may.
+if(GRADNAV_NATIVE)
+  set_source_files_properties(rasterizer.cpp PROPERTIES COMPILE_OPTIONS "-mprefer-vector-width=512")
+endif()
+# 64-byte vector values cross no ABI boundary here (all inline); silence GCC's note about their ABI.
+target_compile_options(gradnav_render PRIVATE -Wno-psabi)

@@ -40,6 +40,24 @@ std::uint64_t spread3(std::uint64_t v) {
   return v;
 }
 
+// exp(x) for x <= 0, branch-free so loops over it vectorize: 2^(x log2 e) split into integer and fraction,
+// a degree-6 polynomial for 2^f (relative error < 1e-5), the exponent assembled in the float's bits.
+// Returns 0 below -87 (where expf underflows anyway).
+inline float fast_exp(float x) {
+  x = std::max(x, -87.0f);
+  const float t = x * 1.44269504088896341f;
+  const float fi = std::floor(t);
+  const float f = t - fi;
+  float p = 1.535336188319500e-4f;
+  p = p * f + 1.339887440266574e-3f;
+  p = p * f + 9.618437357674640e-3f;
+  p = p * f + 5.550332471162809e-2f;
+  p = p * f + 2.402264791363012e-1f;
+  p = p * f + 6.931472028550421e-1f;
+  p = p * f + 1.0f;
+  return __builtin_bit_cast(float, __builtin_bit_cast(std::int32_t, p) + (std::int32_t(fi) << 23));
+}
+
 // One Gaussian after projection into a camera.
 struct Splat2D {
   float u, v;           // centre, continuous pixel coordinates
@@ -49,6 +67,66 @@ struct Splat2D {
   float r, g, b;
   std::int16_t x0, y0, x1, y1;  // pixel rectangle [x0, x1) x [y0, y1) where alpha can reach 1/255
 };
+
+// 16 floats / ints in one value: GCC's vector extensions, compiled to one AVX-512 register where the target
+// has it and to 2-4 narrower registers elsewhere, so the kernel below needs no intrinsics.
+typedef float v16f __attribute__((vector_size(64)));
+typedef std::int32_t v16i __attribute__((vector_size(64)));
+static_assert(kTile == 16, "the compositing kernel works on 16-pixel tile rows");
+
+// fast_exp, 16 lanes at a time (floor done by truncation and a correction, valid for any sign).
+inline v16f fast_exp16(v16f x) {
+  x = x < -87.0f ? v16f{} - 87.0f : x;
+  const v16f t = x * 1.44269504088896341f;
+  v16i i = __builtin_convertvector(t, v16i);
+  i += (__builtin_convertvector(i, v16f) > t);  // comparisons give -1 where true: truncation rounded up
+  const v16f f = t - __builtin_convertvector(i, v16f);
+  v16f p = f * 1.535336188319500e-4f + 1.339887440266574e-3f;
+  p = p * f + 9.618437357674640e-3f;
+  p = p * f + 5.550332471162809e-2f;
+  p = p * f + 2.402264791363012e-1f;
+  p = p * f + 6.931472028550421e-1f;
+  p = p * f + 1.0f;
+  v16i bits;
+  std::memcpy(&bits, &p, sizeof bits);
+  bits += i << 23;
+  v16f r;
+  std::memcpy(&r, &bits, sizeof r);
+  return r;
+}
+
+inline v16f load16(const float* p) {
+  v16f v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store16(float* p, const v16f& v) { std::memcpy(p, &v, sizeof v); }
+
+// Composites splat g into one 16-pixel tile row (pixel centres xs, row terms qy = -cc dy^2 / 2 and
+// by = cb dy), for the pixels x in [gx0, gx1) of the row, with the 3DGS rules, all 16 lanes at once.
+// Returns how many pixels stopped (their transmittance would have dropped below 1e-4; they keep -T).
+int composite_row(float* Tr, float* Rr, float* Gr, float* Br, float* Dr, const float* xs, const Splat2D& g,
+                  float qy, float by, int gx0, int gx1) {
+  static const v16i lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+  const v16f T = load16(Tr);
+  const v16f dx = load16(xs) - g.u;
+  const v16f power = qy - 0.5f * g.ca * dx * dx - by * dx;
+  v16f a = g.opacity * fast_exp16(power);
+  a = a < kAlphaMax ? a : v16f{} + kAlphaMax;
+  const v16i valid = (lane >= gx0) & (lane < gx1) & (power <= 0.0f) & (a >= kAlphaMin) & (T > 0.0f);
+  const v16f test_T = T * (1.0f - a);
+  const v16i stop = valid & (test_T < kTransmittanceMin);
+  const v16i add = valid & ~stop;
+  const v16f w = add ? a * T : v16f{};
+  store16(Rr, load16(Rr) + g.r * w);
+  store16(Gr, load16(Gr) + g.g * w);
+  store16(Br, load16(Br) + g.b * w);
+  store16(Dr, load16(Dr) + g.depth * w);
+  store16(Tr, stop ? -T : (add ? test_T : T));
+  int stopped = 0;
+  for (int k = 0; k < 16; ++k) stopped -= stop[k];
+  return stopped;
+}
 
 // Per-thread scratch, reused across cameras.
 struct Scratch {
@@ -315,50 +393,44 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx) s.tile_items[s.tile_count[ty * tiles_x + tx]++] = i;
   }
 
-  // 4. Front-to-back compositing, tile by tile. Splat-major within a tile (each splat visits only the pixels
-  // of its rectangle); every pixel still sees the splats in depth order, so this equals the per-pixel loop.
+  // 4. Front-to-back compositing, tile by tile. Splat-major within a tile: each splat updates the tile rows of
+  // its rectangle, 16 pixels at a time in a branch-free loop the compiler vectorizes. Every pixel still sees
+  // the splats in depth order with the 3DGS rules, so this equals the per-pixel loop. A pixel that stopped
+  // (transmittance would fall below 1e-4) keeps -T as a marker.
   const Eigen::Vector3f bg = opt.background;
   constexpr int kTilePixels = kTile * kTile;
-  float T[kTilePixels], accR[kTilePixels], accG[kTilePixels], accB[kTilePixels], accD[kTilePixels];
+  alignas(64) float T[kTilePixels], accR[kTilePixels], accG[kTilePixels], accB[kTilePixels], accD[kTilePixels];
+  alignas(64) float xs[kTile];
   for (int ty = 0; ty < tiles_y; ++ty) {
     for (int tx = 0; tx < tiles_x; ++tx) {
       const int px0 = tx * kTile, py0 = ty * kTile;
       const int pw = std::min(kTile, W - px0), ph = std::min(kTile, H - py0);
       for (int k = 0; k < kTilePixels; ++k) {
-        T[k] = 1.0f;
+        // Pixels outside the image (partial tiles) start stopped, so they never count as live.
+        const bool inside = (k % kTile) < pw && (k / kTile) < ph;
+        T[k] = inside ? 1.0f : -1.0f;
         accR[k] = accG[k] = accB[k] = accD[k] = 0.0f;
       }
-      int live = pw * ph;  // pixels still accumulating
+      for (int x = 0; x < kTile; ++x) xs[x] = float(px0 + x) + 0.5f;
+      int row_live[kTile];
+      for (int y = 0; y < kTile; ++y) row_live[y] = y < ph ? pw : 0;
+      int live = pw * ph;
       const int tile = ty * tiles_x + tx;
       for (std::uint32_t it = s.tile_offset[tile]; it < s.tile_offset[tile + 1] && live > 0; ++it) {
         const Splat2D& g = s.splats[s.tile_items[it]];
-        const int gx0 = std::max<int>(g.x0, px0), gx1 = std::min<int>(g.x1, px0 + pw);
+        const int gx0 = std::max<int>(g.x0, px0) - px0, gx1 = std::min<int>(g.x1, px0 + pw) - px0;
         const int gy0 = std::max<int>(g.y0, py0), gy1 = std::min<int>(g.y1, py0 + ph);
+        const float cb = g.cb, cc = g.cc;
         for (int y = gy0; y < gy1; ++y) {
+          const int ry = y - py0;
+          if (row_live[ry] == 0) continue;
           const float dy = float(y) + 0.5f - g.v;
-          const int row = (y - py0) * kTile;
-          for (int x = gx0; x < gx1; ++x) {
-            const int k = row + (x - px0);
-            if (T[k] < 0.0f) continue;  // this pixel has stopped
-            const float dx = float(x) + 0.5f - g.u;
-            const float power = -0.5f * (g.ca * dx * dx + g.cc * dy * dy) - g.cb * dx * dy;
-            if (power > 0.0f) continue;
-            const float a = std::min(kAlphaMax, g.opacity * std::exp(power));
-            if (a < kAlphaMin) continue;
-            const float Tk = T[k];
-            const float test_T = Tk * (1.0f - a);
-            if (test_T < kTransmittanceMin) {
-              T[k] = -Tk;  // stopped; keep |T| as the final transmittance
-              --live;
-              continue;
-            }
-            const float w = a * Tk;
-            accR[k] += g.r * w;
-            accG[k] += g.g * w;
-            accB[k] += g.b * w;
-            accD[k] += g.depth * w;
-            T[k] = test_T;
-          }
+          const float qy = -0.5f * cc * dy * dy;
+          const float by = cb * dy;
+          const int stopped = composite_row(T + ry * kTile, accR + ry * kTile, accG + ry * kTile, accB + ry * kTile,
+                                            accD + ry * kTile, xs, g, qy, by, gx0, gx1);
+          row_live[ry] -= stopped;
+          live -= stopped;
         }
       }
       for (int y = 0; y < ph; ++y) {
