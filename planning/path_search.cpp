@@ -146,7 +146,7 @@ PathSearchResult search_path(const std::vector<Eigen::Vector3d>& route, const Ei
       switch (o.planner) {
         case PlannerKind::kRRTstar: planner = std::make_shared<og::RRTstar>(si); break;
         case PlannerKind::kInformedRRTstar: planner = std::make_shared<og::InformedRRTstar>(si); break;
-        case PlannerKind::kBITstar: planner = std::make_shared<og::BITstar>(si); break;
+        case PlannerKind::kBITstar: planner = std::make_shared<og::BITstar>(si, "kBITstar"); break;
       }
       planner->setProblemDefinition(pdef);
       planner->setup();
