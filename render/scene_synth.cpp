@@ -55,7 +55,7 @@ constexpr double kGateBar = 0.15;
 constexpr double kGateDepth = 0.10;
 constexpr std::uint64_t kRoomSeed = 0x5eed0f600d400dULL;  // the shared room texture
 
-constexpr int kMinTarget = 2000, kMaxTarget = 2000000;
+constexpr int kMinTarget = 1000, kMaxTarget = 5000000;
 
 // ---------------------------------------------------------------------------------------------------------
 // Random numbers and noise.
