@@ -667,12 +667,13 @@ struct Rect2 {
 struct RoomTexture {
   std::array<std::vector<Rect2>, 4> wall_art;  // walls: 0 = +y, 1 = -y, 2 = +x (far), 3 = -x (back)
   std::vector<Rect2> floor_marks;
-  std::array<Vector3d, 4> wall_color;
+  std::array<Vector3d, 4> wall_color, accent;
 
   explicit RoomTexture(std::uint64_t seed) {
     Rng rng(seed);
     wall_color = {Vector3d(0.50, 0.60, 0.74), Vector3d(0.55, 0.68, 0.52), Vector3d(0.80, 0.68, 0.45),
                   Vector3d(0.66, 0.56, 0.68)};
+    accent = {Vector3d(0.15, 0.25, 0.55), Vector3d(0.15, 0.4, 0.2), Vector3d(0.5, 0.3, 0.12), Vector3d(0.4, 0.2, 0.45)};
     // Long walls: posters every ~2.2 m with random sizes and colours; u runs along +x.
     for (int w = 0; w < 2; ++w) {
       for (double u = kRoomMinX + 0.6 + rng.uniform(0, 0.8); u < kRoomMaxX - 1.2; u += rng.uniform(1.8, 2.8)) {
@@ -743,6 +744,8 @@ struct RoomTexture {
     } else if (frac(u / 1.2) < 0.03) {
       c *= 0.8;  // panel seams
     }
+    if (z > 2.35 && z < 2.5) c = accent[w];                               // a band along every wall
+    if (w < 2 && z >= 0.15 && frac((u - kRoomMinX) / 4.0) * 4.0 < 0.3) c *= 0.72;  // pilasters every 4 m
     for (const auto& r : wall_art[w])
       if (r.contains(u, z)) c = art_color(r, u, z);
     c *= 0.88 + 0.24 * fbm(3.0 * u + 31.0 * w, 3.0 * z, kRoomSeed + 11);
