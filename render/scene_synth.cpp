@@ -20,6 +20,8 @@
 // on target_gaussians, so the size knob changes only the surface density.
 #include "render/scene_synth.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -32,8 +34,6 @@
 #include <random>
 #include <sstream>
 #include <thread>
-
-#include <unistd.h>
 
 #include "render/error.h"
 #include "render/splat_io.h"
@@ -100,12 +100,18 @@ Vector3d hsv(double h, double s, double v) {
   h = h - std::floor(h);
   const double c = v * s, hp = h * 6.0, x = c * (1 - std::fabs(std::fmod(hp, 2.0) - 1));
   Vector3d rgb;
-  if (hp < 1) rgb = {c, x, 0};
-  else if (hp < 2) rgb = {x, c, 0};
-  else if (hp < 3) rgb = {0, c, x};
-  else if (hp < 4) rgb = {0, x, c};
-  else if (hp < 5) rgb = {x, 0, c};
-  else rgb = {c, 0, x};
+  if (hp < 1)
+    rgb = {c, x, 0};
+  else if (hp < 2)
+    rgb = {x, c, 0};
+  else if (hp < 3)
+    rgb = {0, c, x};
+  else if (hp < 4)
+    rgb = {0, x, c};
+  else if (hp < 5)
+    rgb = {x, 0, c};
+  else
+    rgb = {c, 0, x};
   return rgb + Vector3d::Constant(v - c);
 }
 
@@ -153,8 +159,10 @@ class Builder {
                 Eigen::Quaternionf(Eigen::Quaterniond(R).normalized().cast<float>()), float(opacity),
                 color.cast<float>());
     // The disc's normal goes into the PLY's nx ny nz (viewers expect the INRIA layout; tools can use it).
-    if (cloud_->normals.size() == cloud_->size()) cloud_->normals.back() = n.cast<float>();
-    else cloud_->normals.push_back(n.cast<float>());
+    if (cloud_->normals.size() == cloud_->size())
+      cloud_->normals.back() = n.cast<float>();
+    else
+      cloud_->normals.push_back(n.cast<float>());
     const int K = cloud_->num_sh_coeffs();
     if (K > 1) {
       float* sh = cloud_->sh.data() + (cloud_->size() - 1) * std::size_t(K) * 3;
@@ -162,7 +170,8 @@ class Builder {
       for (int c = 0; c < 3; ++c) sh[2 * 3 + c] = float(-gloss);
       // Small deterministic variation on every coefficient, so every SH band is exercised.
       for (int k = 1; k < K; ++k)
-        for (int c = 0; c < 3; ++c) sh[k * 3 + c] += float(0.06 * (hash01(std::int64_t(cloud_->size()), k * 3 + c, 77) - 0.5));
+        for (int c = 0; c < 3; ++c)
+          sh[k * 3 + c] += float(0.06 * (hash01(std::int64_t(cloud_->size()), k * 3 + c, 77) - 0.5));
     }
   }
 
@@ -222,7 +231,8 @@ struct Part {
 
   Eigen::AlignedBox3d aabb() const {
     Eigen::AlignedBox3d b;
-    if (shape == Shape::kSphere) return Eigen::AlignedBox3d(center - Vector3d::Constant(half.x()), center + Vector3d::Constant(half.x()));
+    if (shape == Shape::kSphere)
+      return Eigen::AlignedBox3d(center - Vector3d::Constant(half.x()), center + Vector3d::Constant(half.x()));
     if (shape == Shape::kBox) {
       for (int c = 0; c < 8; ++c) {
         const Vector3d s((c & 1) ? 1 : -1, (c & 2) ? 1 : -1, (c & 4) ? 1 : -1);
@@ -235,7 +245,8 @@ struct Part {
     for (double h : {0.0, half.z()}) {
       const Vector3d c = center + h * a;
       const double r = half.x();
-      const Vector3d ext(r * std::sqrt(std::max(0.0, 1 - a.x() * a.x())), r * std::sqrt(std::max(0.0, 1 - a.y() * a.y())),
+      const Vector3d ext(r * std::sqrt(std::max(0.0, 1 - a.x() * a.x())),
+                         r * std::sqrt(std::max(0.0, 1 - a.y() * a.y())),
                          r * std::sqrt(std::max(0.0, 1 - a.z() * a.z())));
       b.extend(c - ext);
       b.extend(c + ext);
@@ -253,13 +264,14 @@ struct Prop {
   }
 };
 
-Vector3d pattern_color(const Part& part, double u, double v, const Vector3d& p_local, std::uint64_t seed) {
+// Colour of a prop's surface at p_local (the part's frame); `plank` is the coordinate across crate planks.
+Vector3d pattern_color(const Part& part, double plank, const Vector3d& p_local, std::uint64_t seed) {
   Vector3d c = part.color;
   switch (part.pattern) {
     case Pattern::kPlain:
       break;
     case Pattern::kCrate: {  // planks with dark gaps and a darker border
-      if (frac(v / 0.15) < 0.12) c *= 0.55;
+      if (frac(plank / 0.15) < 0.12) c *= 0.55;
       break;
     }
     case Pattern::kBands:  // barrel / pillar rings
@@ -274,7 +286,6 @@ Vector3d pattern_color(const Part& part, double u, double v, const Vector3d& p_l
       break;
     }
   }
-  (void)u;
   return c * (0.9 + 0.2 * value_noise(5 * p_local.x() + 3 * p_local.z(), 5 * p_local.y() - 2 * p_local.z(), seed));
 }
 
@@ -291,10 +302,12 @@ void emit_box(Builder& B, const Part& part, double sp, std::uint64_t seed) {
       const double shade = key_light(n);
       B.rect(o, U, V, Lu, Lv, sp, [&](double a, double b, const Vector3d& p) -> Vector3d {
         const Vector3d pl = part.R.transpose() * (p - part.center) + part.half;  // local, from a corner
-        Vector3d c = pattern_color(part, a, (k == 2 ? b : pl.z()), pl, seed) * shade;
+        Vector3d c = pattern_color(part, k == 2 ? b : pl.z(), pl, seed) * shade;
         const double edge = std::min({a, Lu - a, b, Lv - b});
-        if (part.pattern == Pattern::kCrate && edge < 0.05) c *= 0.6;
-        else if (edge < 0.02) c *= 0.8;
+        if (part.pattern == Pattern::kCrate && edge < 0.05)
+          c *= 0.6;
+        else if (edge < 0.02)
+          c *= 0.8;
         return c;
       });
     }
@@ -313,7 +326,7 @@ void emit_round(Builder& B, const Part& part, double sp, bool cone, std::uint64_
         const Vector3d n = std::cos(th) * e1 + std::sin(th) * e2, t = -std::sin(th) * e1 + std::cos(th) * e2;
         const Vector3d pl(r * std::cos(th), r * std::sin(th), z);
         B.splat(part.center + r * n + z * ax, t, ax, B.sigma() * r * dt, B.sigma() * dz,
-                pattern_color(part, th, z, pl, seed) * key_light(n));
+                pattern_color(part, z, pl, seed) * key_light(n));
       }
   } else {
     const double L = std::sqrt(r * r + h * h);
@@ -329,7 +342,7 @@ void emit_round(Builder& B, const Part& part, double sp, bool cone, std::uint64_
         const Vector3d s = (r / L) * radial - (h / L) * ax, n = (h / L) * radial + (r / L) * ax;
         const Vector3d pl(rho * std::cos(th), rho * std::sin(th), z);
         B.splat(part.center + rho * radial + z * ax, s, t, B.sigma() * dl, B.sigma() * std::max(rho * dt, 0.3 * dl),
-                pattern_color(part, th, z, pl, seed) * key_light(n));
+                pattern_color(part, z, pl, seed) * key_light(n));
       }
     }
   }
@@ -346,7 +359,7 @@ void emit_round(Builder& B, const Part& part, double sp, bool cone, std::uint64_
         const Vector3d radial = std::cos(th) * e1 + std::sin(th) * e2, t = -std::sin(th) * e1 + std::cos(th) * e2;
         const Vector3d pl(rho * std::cos(th), rho * std::sin(th), z);
         B.splat(part.center + rho * radial + z * ax, radial, t, B.sigma() * dr, B.sigma() * rho * dt,
-                pattern_color(part, rho, th, pl, seed) * key_light(up ? ax : Vector3d(-ax)));
+                pattern_color(part, rho, pl, seed) * key_light(up ? ax : Vector3d(-ax)));
       }
     }
   };
@@ -369,7 +382,8 @@ void emit_sphere(Builder& B, const Part& part, double sp, std::uint64_t seed) {
       const Vector3d eth_l(-std::sin(th), std::cos(th), 0);
       const Vector3d n = part.R * n_l;
       B.splat(part.center + r * n, part.R * eph_l, part.R * eth_l, B.sigma() * r * dp,
-              B.sigma() * std::max(r * std::sin(ph) * dt, 0.3 * r * dp), pattern_color(part, th, ph, r * n_l, seed) * key_light(n));
+              B.sigma() * std::max(r * std::sin(ph) * dt, 0.3 * r * dp),
+              pattern_color(part, ph, r * n_l, seed) * key_light(n));
     }
   }
 }
@@ -377,10 +391,18 @@ void emit_sphere(Builder& B, const Part& part, double sp, std::uint64_t seed) {
 void emit_prop(Builder& B, const Prop& prop, double sp, std::uint64_t seed) {
   for (const auto& part : prop.parts) {
     switch (part.shape) {
-      case Shape::kBox: emit_box(B, part, sp, seed); break;
-      case Shape::kCylinder: emit_round(B, part, sp, false, seed); break;
-      case Shape::kCone: emit_round(B, part, sp, true, seed); break;
-      case Shape::kSphere: emit_sphere(B, part, sp, seed); break;
+      case Shape::kBox:
+        emit_box(B, part, sp, seed);
+        break;
+      case Shape::kCylinder:
+        emit_round(B, part, sp, false, seed);
+        break;
+      case Shape::kCone:
+        emit_round(B, part, sp, true, seed);
+        break;
+      case Shape::kSphere:
+        emit_sphere(B, part, sp, seed);
+        break;
     }
   }
 }
@@ -535,7 +557,9 @@ Prop random_obstacle(Rng& rng, double x, double y) {
   } else if (kind == 4) {  // leaning slab: a board tilted about a horizontal axis
     p.shape = Shape::kBox;
     p.half = Vector3d(0.04, rng.uniform(0.3, 0.5), rng.uniform(0.8, 1.1));
-    p.R = rot_z(yaw) * Eigen::AngleAxisd(rng.uniform(0.2, 0.4) * (rng.uniform() < 0.5 ? -1 : 1), Vector3d::UnitY()).toRotationMatrix();
+    p.R =
+        rot_z(yaw) *
+        Eigen::AngleAxisd(rng.uniform(0.2, 0.4) * (rng.uniform() < 0.5 ? -1 : 1), Vector3d::UnitY()).toRotationMatrix();
     p.bottom = true;
     p.center = Vector3d(x, y, 0);
     p.center.z() -= p.aabb().min().z() - 0.005;  // lowest corner on the floor
@@ -559,8 +583,10 @@ double segment_box_distance(const Vector3d& a, const Vector3d& b, const Eigen::A
   double lo = 0, hi = 1;
   for (int it = 0; it < 60; ++it) {
     const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
-    if (point_box_distance(a + m1 * (b - a), box) < point_box_distance(a + m2 * (b - a), box)) hi = m2;
-    else lo = m1;
+    if (point_box_distance(a + m1 * (b - a), box) < point_box_distance(a + m2 * (b - a), box))
+      hi = m2;
+    else
+      lo = m1;
   }
   return point_box_distance(a + 0.5 * (lo + hi) * (b - a), box);
 }
@@ -592,15 +618,45 @@ struct NamedScene {
 
 const std::vector<NamedScene>& named_scenes() {
   static const std::vector<NamedScene> scenes = {
-      {"gate_left", {0, 0, 1.35}, {6.1, 1.1, 1.45}, {{4.0, 0.9, 1.35}, {6.1, 1.1, 1.45}}, {8.0, 1.0, 1.3}, false, 11, {}},
-      {"gate_mid", {0, 0, 1.35}, {5.8, -0.1, 1.45}, {{4.0, 0.0, 1.35}, {5.8, -0.1, 1.45}}, {8.0, 0.0, 1.3}, false, 12, {}},
-      {"gate_right", {0, 0, 1.35}, {6.1, -1.2, 1.45}, {{4.0, -1.3, 1.35}, {6.1, -1.2, 1.45}}, {8.0, -1.0, 1.3}, false, 13,
+      {"gate_left",
+       {0, 0, 1.35},
+       {6.1, 1.1, 1.45},
+       {{4.0, 0.9, 1.35}, {6.1, 1.1, 1.45}},
+       {8.0, 1.0, 1.3},
+       false,
+       11,
        {}},
-      {"long_traj_mid", {0, 0, 1.25}, {5.8, -0.1, 1.6},
-       {{5.8, -0.1, 1.6}, {7.6, 0.7, 1.3}, {9.7, 1.5, 0.9}, {11.8, 0.0, 1.5}}, {11.8, 0.0, 1.5}, true, 21,
+      {"gate_mid",
+       {0, 0, 1.35},
+       {5.8, -0.1, 1.45},
+       {{4.0, 0.0, 1.35}, {5.8, -0.1, 1.45}},
+       {8.0, 0.0, 1.3},
+       false,
+       12,
+       {}},
+      {"gate_right",
+       {0, 0, 1.35},
+       {6.1, -1.2, 1.45},
+       {{4.0, -1.3, 1.35}, {6.1, -1.2, 1.45}},
+       {8.0, -1.0, 1.3},
+       false,
+       13,
+       {}},
+      {"long_traj_mid",
+       {0, 0, 1.25},
+       {5.8, -0.1, 1.6},
+       {{5.8, -0.1, 1.6}, {7.6, 0.7, 1.3}, {9.7, 1.5, 0.9}, {11.8, 0.0, 1.5}},
+       {11.8, 0.0, 1.5},
+       true,
+       21,
        {{13.0, -2.0, 1.4}}},
-      {"long_traj_right", {0, 0, 1.25}, {6.0, -1.2, 1.5},
-       {{6.0, -1.2, 1.5}, {7.8, 0.6, 1.1}, {9.7, 1.4, 0.7}, {11.0, 0.5, 1.3}}, {11.0, 0.5, 1.3}, true, 22,
+      {"long_traj_right",
+       {0, 0, 1.25},
+       {6.0, -1.2, 1.5},
+       {{6.0, -1.2, 1.5}, {7.8, 0.6, 1.1}, {9.7, 1.4, 0.7}, {11.0, 0.5, 1.3}},
+       {11.0, 0.5, 1.3},
+       true,
+       22,
        {{13.0, -2.0, 1.3}}},
   };
   return scenes;
@@ -639,8 +695,8 @@ Prop make_gate(const GateSpec& g) {
   for (int s : {-1, 1}) {
     add({0, s * (o / 2 + w / 2), 0}, {d / 2, w / 2, o / 2}, orange, false, false);
     if (zb > 0.05) {
-      add({0, s * (o / 2 + w / 2), -(o / 2 + w) - (zb - 0.03) / 2}, {0.04, 0.04, (zb - 0.03) / 2},
-          orange * 0.8, false, false);
+      add({0, s * (o / 2 + w / 2), -(o / 2 + w) - (zb - 0.03) / 2}, {0.04, 0.04, (zb - 0.03) / 2}, orange * 0.8, false,
+          false);
       Part foot;
       foot.shape = Shape::kBox;
       foot.R = R;
@@ -678,20 +734,21 @@ struct RoomTexture {
     for (int w = 0; w < 2; ++w) {
       for (double u = kRoomMinX + 0.6 + rng.uniform(0, 0.8); u < kRoomMaxX - 1.2; u += rng.uniform(1.8, 2.8)) {
         const double width = rng.uniform(0.5, 1.3), height = rng.uniform(0.5, 0.95), zc = rng.uniform(1.55, 2.05);
-        wall_art[w].push_back({u, u + width, zc - height / 2, zc + height / 2, hsv(rng.uniform(), 0.75, 0.85),
-                               rng.integer(0, 2)});
+        wall_art[w].push_back(
+            {u, u + width, zc - height / 2, zc + height / 2, hsv(rng.uniform(), 0.75, 0.85), rng.integer(0, 2)});
       }
     }
     // Far wall (u = y): a wide window and a poster; back wall: a door and a poster.
     wall_art[2].push_back({-1.6, 1.4, 1.1, 2.4, Vector3d(0.62, 0.78, 0.95), 3});
     wall_art[2].push_back({1.9, 2.6, 1.4, 2.1, hsv(rng.uniform(), 0.7, 0.85), 1});
     wall_art[2].push_back({-2.7, -2.0, 0.0, 2.05, Vector3d(0.38, 0.25, 0.16), 0});  // door
-    wall_art[3].push_back({1.2, 2.1, 0.0, 2.05, Vector3d(0.38, 0.25, 0.16), 0});     // door
+    wall_art[3].push_back({1.2, 2.1, 0.0, 2.05, Vector3d(0.38, 0.25, 0.16), 0});    // door
     wall_art[3].push_back({-2.2, -0.8, 1.3, 2.1, hsv(rng.uniform(), 0.7, 0.85), 2});
     // Floor: a few coloured mats and the two safety lines along the long walls (u = x, v = y).
     for (int i = 0; i < 4; ++i) {
       const double x = rng.uniform(-1.0, 12.0), y = rng.uniform(-2.4, 1.4);
-      floor_marks.push_back({x, x + rng.uniform(0.8, 1.6), y, y + rng.uniform(0.6, 1.0), hsv(rng.uniform(), 0.5, 0.55), 0});
+      floor_marks.push_back(
+          {x, x + rng.uniform(0.8, 1.6), y, y + rng.uniform(0.6, 1.0), hsv(rng.uniform(), 0.5, 0.55), 0});
     }
     floor_marks.push_back({kRoomMinX + 0.3, kRoomMaxX - 0.3, 2.55, 2.63, Vector3d(0.9, 0.8, 0.1), 0});
     floor_marks.push_back({kRoomMinX + 0.3, kRoomMaxX - 0.3, -2.63, -2.55, Vector3d(0.9, 0.8, 0.1), 0});
@@ -708,7 +765,8 @@ struct RoomTexture {
     }
     if (r.pattern == 0) return r.color;
     if (std::min({u - r.u0, r.u1 - u, v - r.v0, r.v1 - v}) < border) return Vector3d(0.95, 0.95, 0.93);
-    if (r.pattern == 1) return frac((v - r.v0) / 0.12) < 0.5 ? r.color : Vector3d(r.color.z(), r.color.x(), r.color.y());
+    if (r.pattern == 1)
+      return frac((v - r.v0) / 0.12) < 0.5 ? r.color : Vector3d(r.color.z(), r.color.x(), r.color.y());
     const double cu = 0.5 * (r.u0 + r.u1), cv = 0.5 * (r.v0 + r.v1);
     const double rad = 0.35 * std::min(r.u1 - r.u0, r.v1 - r.v0);
     return std::hypot(u - cu, v - cv) < rad ? Vector3d(0.95, 0.9, 0.3) : r.color;
@@ -735,7 +793,8 @@ struct RoomTexture {
   // u along the wall, z up; d_edge = distance to the nearest vertical corner.
   Vector3d wall(int w, double u, double z, double d_edge) const {
     Vector3d c = wall_color[w];
-    if (z < 0.15) c = Vector3d(0.17, 0.15, 0.14);
+    if (z < 0.15)
+      c = Vector3d(0.17, 0.15, 0.14);
     else if (z < 0.92) {
       c *= 0.75;
       if (frac(u / 0.3) < 0.08) c *= 0.8;  // boards
@@ -744,7 +803,7 @@ struct RoomTexture {
     } else if (frac(u / 1.2) < 0.03) {
       c *= 0.8;  // panel seams
     }
-    if (z > 2.35 && z < 2.5) c = accent[w];                               // a band along every wall
+    if (z > 2.35 && z < 2.5) c = accent[w];                                        // a band along every wall
     if (w < 2 && z >= 0.15 && frac((u - kRoomMinX) / 4.0) * 4.0 < 0.3) c *= 0.72;  // pilasters every 4 m
     for (const auto& r : wall_art[w])
       if (r.contains(u, z)) c = art_color(r, u, z);
@@ -768,12 +827,11 @@ struct RoomTexture {
 void emit_room(Builder& B, const RoomTexture& tex, double sp) {
   const double Lx = kRoomMaxX - kRoomMinX, Ly = kRoomMaxY - kRoomMinY;
   const Vector3d X = Vector3d::UnitX(), Y = Vector3d::UnitY(), Z = Vector3d::UnitZ();
-  B.rect({kRoomMinX, kRoomMinY, 0}, X, Y, Lx, Ly, sp, [&](double, double, const Vector3d& p) -> Vector3d {
-    return tex.floor(p.x(), p.y());
-  }, 0.15);
-  B.rect({kRoomMinX, kRoomMinY, kRoomH}, X, Y, Lx, Ly, sp, [&](double, double, const Vector3d& p) -> Vector3d {
-    return tex.ceiling(p.x(), p.y());
-  });
+  B.rect(
+      {kRoomMinX, kRoomMinY, 0}, X, Y, Lx, Ly, sp,
+      [&](double, double, const Vector3d& p) -> Vector3d { return tex.floor(p.x(), p.y()); }, 0.15);
+  B.rect({kRoomMinX, kRoomMinY, kRoomH}, X, Y, Lx, Ly, sp,
+         [&](double, double, const Vector3d& p) -> Vector3d { return tex.ceiling(p.x(), p.y()); });
   // Long walls (u = x), then the end walls (u = y); each wall its own shade of the key light.
   B.rect({kRoomMinX, kRoomMaxY, 0}, X, Z, Lx, kRoomH, sp, [&](double, double, const Vector3d& p) -> Vector3d {
     return 0.95 * tex.wall(0, p.x(), p.z(), std::min(p.x() - kRoomMinX, kRoomMaxX - p.x()));
@@ -918,8 +976,9 @@ std::string write_scene(const SynthScene& scene, const std::string& dir) {
   // reader that finds the YAML also finds its complete PLY, and concurrent writers never share a temp file.
   static std::atomic<unsigned> counter{0};
   std::ostringstream tag;
-  tag << ".tmp-" << scene.spec.name << "-" << ::getpid() << "-" << std::hash<std::thread::id>()(std::this_thread::get_id())
-      << "-" << counter++ << "-" << std::chrono::steady_clock::now().time_since_epoch().count();
+  tag << ".tmp-" << scene.spec.name << "-" << ::getpid() << "-"
+      << std::hash<std::thread::id>()(std::this_thread::get_id()) << "-" << counter++ << "-"
+      << std::chrono::steady_clock::now().time_since_epoch().count();
   const fs::path tmp_dir = final_dir / tag.str();
   fs::create_directories(tmp_dir, ec);
   if (ec) throw Error("write_scene: cannot create directory '" + tmp_dir.string() + "': " + ec.message());

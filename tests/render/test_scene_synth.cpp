@@ -1,15 +1,14 @@
 // Procedural scenes: the named scenes' geometry (clear route, free gate opening), determinism, the size knob,
 // SH degrees, and writing/resolving scene files.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <thread>
-
-#include <opencv2/imgproc.hpp>
-#include <unistd.h>
 
 #include "render/conventions.h"
 #include "render/error.h"
@@ -223,9 +222,12 @@ TEST_CASE("surfaces are flat discs with their thin axis along the surface normal
   for (std::size_t i = 0; i < s.cloud.size(); ++i) {
     const Vector3d m = s.cloud.means[i].cast<double>();
     Vector3d normal;
-    if (m.z() < 0.001 || m.z() > 2.999) normal = Vector3d::UnitZ();
-    else if (std::fabs(m.y()) > 2.999) normal = Vector3d::UnitY();
-    else continue;
+    if (m.z() < 0.001 || m.z() > 2.999)
+      normal = Vector3d::UnitZ();
+    else if (std::fabs(m.y()) > 2.999)
+      normal = Vector3d::UnitY();
+    else
+      continue;
     const Vector3f sc = s.cloud.scale(i);
     const Vector3d thin_axis = s.cloud.rotation(i).toRotationMatrix().col(2).cast<double>();
     CHECK(sc.z() <= 0.0101f);
@@ -382,7 +384,8 @@ TEST_CASE("scene figures for docs/scenes", "[.figures]") {
       const ImageBatch b = renderer.render(cam, {T_WC});
       cv::Mat img = rgb_to_mat(b.rgb_of(0), b.width, b.height);
       if (width == 64) cv::resize(img, img, cv::Size(256, 144), 0, 0, cv::INTER_NEAREST);
-      write_image((out / (name + "_" + std::to_string(b.width) + "x" + std::to_string(b.height) + ".png")).string(), img);
+      write_image((out / (name + "_" + std::to_string(b.width) + "x" + std::to_string(b.height) + ".png")).string(),
+                  img);
     }
     // Top view: everything below the ceiling, seen from 30 m above (image right = +x, image up = +y).
     GaussianCloud below;
