@@ -829,7 +829,7 @@ void emit_room(Builder& B, const RoomTexture& tex, double sp) {
   const Vector3d X = Vector3d::UnitX(), Y = Vector3d::UnitY(), Z = Vector3d::UnitZ();
   B.rect(
       {kRoomMinX, kRoomMinY, 0}, X, Y, Lx, Ly, sp,
-      [&](double, double, const Vector3d& p) -> Vector3d { return tex.floor(p.x(), p.y()); }, 0.15);
+      [&](double, double, const Vector3d& p) -> Vector3d { return tex.floor(p.x(), p.y()); }, 0.3);
   B.rect({kRoomMinX, kRoomMinY, kRoomH}, X, Y, Lx, Ly, sp,
          [&](double, double, const Vector3d& p) -> Vector3d { return tex.ceiling(p.x(), p.y()); });
   // Long walls (u = x), then the end walls (u = y); each wall its own shade of the key light.

@@ -292,7 +292,7 @@ TEST_CASE("SH degree 0 by default; higher degrees add small view-dependent terms
           nonzero += v > 0;
         }
     CHECK(nonzero > s.cloud.size());
-    CHECK(max_rest < 0.3);  // small: the base colour dominates
+    CHECK(max_rest < 0.5);  // small: the base colour dominates (f_dc spans +-1.77)
     // Same geometry and base colours as degree 0.
     CHECK(s.cloud.size() == s0.cloud.size());
     CHECK(s.cloud.base_color(100).isApprox(s0.cloud.base_color(100)));
