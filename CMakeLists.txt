@@ -10,6 +10,7 @@ endif()
 
 option(GRADNAV_NATIVE "Build for this machine's CPU (-march=native); binaries then run only on similar CPUs" ON)
 option(GRADNAV_BUILD_TESTS "Build the Catch2 tests" ON)
+option(GRADNAV_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -17,6 +18,10 @@ if(CCACHE_PROGRAM)
 endif()
 
 add_compile_options(-Wall -Wextra)
+if(GRADNAV_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(GRADNAV_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <ctime>
 
 #include "render/conventions.h"
 #include "render/rasterizer.h"
@@ -38,20 +39,34 @@ std::vector<Eigen::Isometry3d> route_cameras(const SceneSpec& spec, int n, unsig
   return poses;
 }
 
-double median_ms(const SplatRenderer& r, const PinholeCamera& cam, const std::vector<Eigen::Isometry3d>& poses,
-                 int repeats, int threads) {
+double cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+struct Timing {
+  double wall_ms;  // median wall-clock time per batch
+  double cpu_ms;   // median CPU time per batch, all threads together (robust to a busy machine)
+};
+
+Timing time_batches(const SplatRenderer& r, const PinholeCamera& cam, const std::vector<Eigen::Isometry3d>& poses,
+                    int repeats, int threads) {
   RenderOptions opt;
   opt.num_threads = threads;
   ImageBatch out;
   r.render(cam, poses, &out, opt);  // warm-up: allocations, page faults
-  std::vector<double> t;
+  std::vector<double> wall, cpu;
   for (int i = 0; i < repeats; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_ms();
     r.render(cam, poses, &out, opt);
-    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    cpu.push_back(cpu_ms() - c0);
+    wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 }  // namespace
@@ -82,22 +97,23 @@ int main(int argc, char** argv) {
   const auto poses = route_cameras(spec, batch, 1);
   std::printf("## bench_render: %s (%zu Gaussians), %d cameras, %d threads, median of %d\n\n", spec.name.c_str(),
               cloud.size(), batch, used_threads, repeats);
-  std::printf("| resolution | ms per batch | frames/s |\n|---|---:|---:|\n");
+  std::printf("| resolution | ms per batch (wall) | frames/s | CPU ms per batch (all threads) |\n|---|---:|---:|---:|\n");
   for (const auto& wh : {std::pair<int, int>{64, 36}, {256, 144}}) {
     const PinholeCamera cam = PinholeCamera::paper_drone(wh.first, wh.second);
-    const double ms = median_ms(renderer, cam, poses, repeats, threads);
-    std::printf("| %dx%d | %.1f | %.0f |\n", wh.first, wh.second, ms, batch / ms * 1000.0);
+    const Timing t = time_batches(renderer, cam, poses, repeats, threads);
+    std::printf("| %dx%d | %.1f | %.0f | %.1f |\n", wh.first, wh.second, t.wall_ms, batch / t.wall_ms * 1000.0,
+                t.cpu_ms);
   }
   std::printf("\n## time vs scene size (%s synthesized at each size, 64x36, %d cameras)\n\n", scene.c_str(), batch);
-  std::printf("| Gaussians | ms per batch | frames/s |\n|---:|---:|---:|\n");
+  std::printf("| Gaussians | ms per batch (wall) | frames/s | CPU ms per batch |\n|---:|---:|---:|---:|\n");
   for (int n : sizes) {
     SynthOptions o;
     o.target_gaussians = n;
     const SynthScene s = synthesize_scene(scene, o);
     const SplatRenderer r(s.cloud);
     const PinholeCamera cam = PinholeCamera::paper_drone(64, 36);
-    const double ms = median_ms(r, cam, poses, std::max(3, repeats / 3), threads);
-    std::printf("| %zu | %.1f | %.0f |\n", s.cloud.size(), ms, batch / ms * 1000.0);
+    const Timing t = time_batches(r, cam, poses, std::max(3, repeats / 3), threads);
+    std::printf("| %zu | %.1f | %.0f | %.1f |\n", s.cloud.size(), t.wall_ms, batch / t.wall_ms * 1000.0, t.cpu_ms);
   }
   return 0;
 }

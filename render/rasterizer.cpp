@@ -68,63 +68,80 @@ struct Splat2D {
   std::int16_t x0, y0, x1, y1;  // pixel rectangle [x0, x1) x [y0, y1) where alpha can reach 1/255
 };
 
-// 16 floats / ints in one value: GCC's vector extensions, compiled to one AVX-512 register where the target
-// has it and to 2-4 narrower registers elsewhere, so the kernel below needs no intrinsics.
-typedef float v16f __attribute__((vector_size(64)));
-typedef std::int32_t v16i __attribute__((vector_size(64)));
+// N floats / ints in one value: GCC's vector extensions, compiled to AVX-512/AVX2/SSE registers as the target
+// allows, so the kernels below need no intrinsics.
+template <int N>
+struct Lanes {
+  typedef float f __attribute__((vector_size(4 * N)));
+  typedef std::int32_t i __attribute__((vector_size(4 * N)));
+};
 static_assert(kTile == 16, "the compositing kernel works on 16-pixel tile rows");
 
-// fast_exp, 16 lanes at a time (floor done by truncation and a correction, valid for any sign).
-inline v16f fast_exp16(v16f x) {
-  x = x < -87.0f ? v16f{} - 87.0f : x;
-  const v16f t = x * 1.44269504088896341f;
-  v16i i = __builtin_convertvector(t, v16i);
-  i += (__builtin_convertvector(i, v16f) > t);  // comparisons give -1 where true: truncation rounded up
-  const v16f f = t - __builtin_convertvector(i, v16f);
-  v16f p = f * 1.535336188319500e-4f + 1.339887440266574e-3f;
+// fast_exp on N lanes (floor done by truncation and a correction, valid for any sign).
+template <int N>
+inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
+  using vf = typename Lanes<N>::f;
+  using vi = typename Lanes<N>::i;
+  x = x < -87.0f ? vf{} - 87.0f : x;
+  const vf t = x * 1.44269504088896341f;
+  vi i = __builtin_convertvector(t, vi);
+  i += (__builtin_convertvector(i, vf) > t);  // comparisons give -1 where true: truncation rounded up
+  const vf f = t - __builtin_convertvector(i, vf);
+  vf p = f * 1.535336188319500e-4f + 1.339887440266574e-3f;
   p = p * f + 9.618437357674640e-3f;
   p = p * f + 5.550332471162809e-2f;
   p = p * f + 2.402264791363012e-1f;
   p = p * f + 6.931472028550421e-1f;
   p = p * f + 1.0f;
-  v16i bits;
+  vi bits;
   std::memcpy(&bits, &p, sizeof bits);
   bits += i << 23;
-  v16f r;
+  vf r;
   std::memcpy(&r, &bits, sizeof r);
   return r;
 }
 
-inline v16f load16(const float* p) {
-  v16f v;
+template <typename V>
+inline V load_lanes(const float* p) {
+  V v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void store16(float* p, const v16f& v) { std::memcpy(p, &v, sizeof v); }
+template <typename V>
+inline void store_lanes(float* p, const V& v) {
+  std::memcpy(p, &v, sizeof v);
+}
 
-// Composites splat g into one 16-pixel tile row (pixel centres xs, row terms qy = -cc dy^2 / 2 and
-// by = cb dy), for the pixels x in [gx0, gx1) of the row, with the 3DGS rules, all 16 lanes at once.
-// Returns how many pixels stopped (their transmittance would have dropped below 1e-4; they keep -T).
-int composite_row(float* Tr, float* Rr, float* Gr, float* Br, float* Dr, const float* xs, const Splat2D& g,
-                  float qy, float by, int gx0, int gx1) {
-  static const v16i lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-  const v16f T = load16(Tr);
-  const v16f dx = load16(xs) - g.u;
-  const v16f power = qy - 0.5f * g.ca * dx * dx - by * dx;
-  v16f a = g.opacity * fast_exp16(power);
-  a = a < kAlphaMax ? a : v16f{} + kAlphaMax;
-  const v16i valid = (lane >= gx0) & (lane < gx1) & (power <= 0.0f) & (a >= kAlphaMin) & (T > 0.0f);
-  const v16f test_T = T * (1.0f - a);
-  const v16i stop = valid & (test_T < kTransmittanceMin);
-  const v16i add = valid & ~stop;
-  const v16f w = add ? a * T : v16f{};
-  store16(Rr, load16(Rr) + g.r * w);
-  store16(Gr, load16(Gr) + g.g * w);
-  store16(Br, load16(Br) + g.b * w);
-  store16(Dr, load16(Dr) + g.depth * w);
-  store16(Tr, stop ? -T : (add ? test_T : T));
+// Composites splat g into N consecutive pixels of one tile row, starting at lane `first` of the row (pixel
+// centres xs, row terms qy = -cc dy^2 / 2 and by = cb dy), for the pixels x in [gx0, gx1) of the row, with
+// the 3DGS rules, all lanes at once. Returns how many pixels stopped (their transmittance would have dropped
+// below 1e-4; they keep -T). N = 8 serves splats at most 8 pixels wide: on AVX-512 machines two 8-lane
+// operations issue per cycle against one 16-lane one, so narrow splats cost half.
+template <int N>
+inline int composite_lanes(float* Tr, float* Rr, float* Gr, float* Br, float* Dr, const float* xs, int first,
+                           const Splat2D& g, float qy, float by, int gx0, int gx1) {
+  using vf = typename Lanes<N>::f;
+  using vi = typename Lanes<N>::i;
+  vi lane;
+  for (int k = 0; k < N; ++k) lane[k] = first + k;
+  Tr += first, Rr += first, Gr += first, Br += first, Dr += first;
+  const vf T = load_lanes<vf>(Tr);
+  const vf dx = load_lanes<vf>(xs + first) - g.u;
+  const vf power = qy - 0.5f * g.ca * dx * dx - by * dx;
+  vf a = g.opacity * fast_exp_lanes<N>(power);
+  a = a < kAlphaMax ? a : vf{} + kAlphaMax;
+  const vi valid = (lane >= gx0) & (lane < gx1) & (power <= 0.0f) & (a >= kAlphaMin) & (T > 0.0f);
+  const vf test_T = T * (1.0f - a);
+  const vi stop = valid & (test_T < kTransmittanceMin);
+  const vi add = valid & ~stop;
+  const vf w = add ? a * T : vf{};
+  store_lanes(Rr, load_lanes<vf>(Rr) + g.r * w);
+  store_lanes(Gr, load_lanes<vf>(Gr) + g.g * w);
+  store_lanes(Br, load_lanes<vf>(Br) + g.b * w);
+  store_lanes(Dr, load_lanes<vf>(Dr) + g.depth * w);
+  store_lanes(Tr, stop ? -T : (add ? test_T : T));
   int stopped = 0;
-  for (int k = 0; k < 16; ++k) stopped -= stop[k];
+  for (int k = 0; k < N; ++k) stopped -= stop[k];
   return stopped;
 }
 
@@ -177,6 +194,7 @@ Eigen::Vector3f eval_sh_color(int degree, const float* sh, const Eigen::Vector3f
 struct SplatRenderer::Impl {
   int sh_degree = 0;
   int K = 1;
+  std::size_t count = 0;
   // Gaussians in Morton order (structure of arrays).
   std::vector<float> px, py, pz;                       // means, W
   std::vector<float> s00, s01, s02, s11, s12, s22;     // 3D covariance, W
@@ -186,9 +204,106 @@ struct SplatRenderer::Impl {
   // Chunks of kChunk consecutive Gaussians: bounding sphere of their 3.5-sigma ellipsoids.
   std::vector<Eigen::Vector4f> chunk_sphere;           // (centre, radius)
 
+  std::vector<float> qmax;                             // 2 ln(255 opacity): support of the 1/255 rule; <0: never drawn
+
+  // What projection needs of one camera, as scalars broadcast across lanes.
+  struct CameraConsts {
+    float R[3][3], t[3];  // R_CW, t_CW
+    Eigen::Vector3f o_W;  // camera centre
+    float fx, fy, cx, cy, lim_x, lim_y, near, far, W, H;
+  };
+  // Projects Gaussians j0 .. j0+15 (arrays are padded to a multiple of 16) and appends the visible ones.
+  void project_block(std::size_t j0, const CameraConsts& k, std::vector<Splat2D>& out) const;
+
   void render_one(const PinholeCamera& cam, const Eigen::Isometry3d& T_WC, const RenderOptions& opt, Scratch& s,
                   float* rgb, float* depth, float* alpha) const;
 };
+
+void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, std::vector<Splat2D>& out) const {
+  using vf = Lanes<16>::f;
+  using vi = Lanes<16>::i;
+  const auto L = [j0](const std::vector<float>& v) { return load_lanes<vf>(v.data() + j0); };
+  const auto clampv = [](vf x, float lo, float hi) {
+    x = x < lo ? vf{} + lo : x;
+    return x > hi ? vf{} + hi : x;
+  };
+  const auto floorv = [](vf x) {  // for |x| < 2^31
+    vi i = __builtin_convertvector(x, vi);
+    i += (__builtin_convertvector(i, vf) > x);
+    return __builtin_convertvector(i, vf);
+  };
+  const vf X = L(px), Y = L(py), Z = L(pz), q = L(qmax);
+  const vf x = k.R[0][0] * X + k.R[0][1] * Y + k.R[0][2] * Z + k.t[0];
+  const vf y = k.R[1][0] * X + k.R[1][1] * Y + k.R[1][2] * Z + k.t[1];
+  const vf z = k.R[2][0] * X + k.R[2][1] * Y + k.R[2][2] * Z + k.t[2];
+  vi valid = (q > 0.0f) & (z >= k.near) & (z <= k.far);
+  {
+    int any = 0;
+    for (int l = 0; l < 16; ++l) any |= valid[l];
+    if (!any) return;
+  }
+  const vf iz = 1.0f / (valid ? z : vf{} + 1.0f);
+  const vf u = k.fx * x * iz + k.cx, v = k.fy * y * iz + k.cy;
+  const vf xz = clampv(x * iz, -k.lim_x, k.lim_x), yz = clampv(y * iz, -k.lim_y, k.lim_y);
+  // T = J R_CW with J = [[fx/z, 0, -fx x/z^2], [0, fy/z, -fy y/z^2]] (clamped x/z, y/z), then
+  // cov2D = T Sigma T^T + 0.3 I.
+  const vf j00 = k.fx * iz, j02 = -k.fx * xz * iz, j11 = k.fy * iz, j12 = -k.fy * yz * iz;
+  const vf t00 = j00 * k.R[0][0] + j02 * k.R[2][0], t01 = j00 * k.R[0][1] + j02 * k.R[2][1],
+           t02 = j00 * k.R[0][2] + j02 * k.R[2][2];
+  const vf t10 = j11 * k.R[1][0] + j12 * k.R[2][0], t11 = j11 * k.R[1][1] + j12 * k.R[2][1],
+           t12 = j11 * k.R[1][2] + j12 * k.R[2][2];
+  const vf S00 = L(s00), S01 = L(s01), S02 = L(s02), S11 = L(s11), S12 = L(s12), S22 = L(s22);
+  const vf a0 = S00 * t00 + S01 * t01 + S02 * t02, a1 = S01 * t00 + S11 * t01 + S12 * t02,
+           a2 = S02 * t00 + S12 * t01 + S22 * t02;
+  const vf b0 = S00 * t10 + S01 * t11 + S02 * t12, b1 = S01 * t10 + S11 * t11 + S12 * t12,
+           b2 = S02 * t10 + S12 * t11 + S22 * t12;
+  const vf c00 = t00 * a0 + t01 * a1 + t02 * a2 + kLowPass;
+  const vf c01 = t10 * a0 + t11 * a1 + t12 * a2;
+  const vf c11 = t10 * b0 + t11 * b1 + t12 * b2 + kLowPass;
+  const vf det = c00 * c11 - c01 * c01;
+  valid &= det > 0.0f;
+  // Exact extents of the support along u and v; pixel x (centre x + 0.5) is reachable when
+  // |x + 0.5 - u| <= rx. Clamped in float before any conversion.
+  vf rx, ry;
+  for (int l = 0; l < 16; ++l) {
+    rx[l] = std::sqrt(std::max(0.0f, q[l] * c00[l]));
+    ry[l] = std::sqrt(std::max(0.0f, q[l] * c11[l]));
+  }
+  const vf x0 = clampv(-floorv(clampv(-(u - rx - 0.5f), -k.W - 1, k.W + 1)), 0.0f, k.W);
+  const vf x1 = clampv(floorv(clampv(u + rx - 0.5f, -2.0f, k.W + 1)) + 1.0f, 0.0f, k.W);
+  const vf y0 = clampv(-floorv(clampv(-(v - ry - 0.5f), -k.H - 1, k.H + 1)), 0.0f, k.H);
+  const vf y1 = clampv(floorv(clampv(v + ry - 0.5f, -2.0f, k.H + 1)) + 1.0f, 0.0f, k.H);
+  valid &= (x0 < x1) & (y0 < y1);
+  for (int l = 0; l < 16; ++l) {
+    if (!valid[l]) continue;
+    const std::size_t j = j0 + l;
+    Splat2D g;
+    g.u = u[l];
+    g.v = v[l];
+    const float idet = 1.0f / det[l];
+    g.ca = c11[l] * idet;
+    g.cb = -c01[l] * idet;
+    g.cc = c00[l] * idet;
+    g.opacity = opacity[j];
+    g.depth = z[l];
+    if (sh_degree == 0) {
+      g.r = cr[j];
+      g.g = cg[j];
+      g.b = cb[j];
+    } else {
+      const Eigen::Vector3f col =
+          eval_sh_color(sh_degree, &sh[j * K * 3], (Eigen::Vector3f(px[j], py[j], pz[j]) - k.o_W).normalized());
+      g.r = col.x();
+      g.g = col.y();
+      g.b = col.z();
+    }
+    g.x0 = std::int16_t(x0[l]);
+    g.x1 = std::int16_t(x1[l]);
+    g.y0 = std::int16_t(y0[l]);
+    g.y1 = std::int16_t(y1[l]);
+    out.push_back(g);
+  }
+}
 
 SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
@@ -209,9 +324,13 @@ SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_uniqu
     }
     std::stable_sort(idx.begin(), idx.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b]; });
   }
-  auto resize = [n](auto&... v) { (v.resize(n), ...); };
+  // Arrays padded to a multiple of 16 for the 16-lane projection; padding is never drawn (qmax < 0).
+  m.count = n;
+  const std::size_t n_pad = (n + 15) / 16 * 16;
+  auto resize = [n_pad](auto&... v) { (v.resize(n_pad, 0.0f), ...); };
   resize(m.px, m.py, m.pz, m.s00, m.s01, m.s02, m.s11, m.s12, m.s22, m.opacity, m.cr, m.cg, m.cb);
-  m.sh.resize(n * m.K * 3);
+  m.qmax.assign(n_pad, -1.0f);
+  m.sh.resize(n_pad * m.K * 3);
   std::vector<float> extent(n);
   for (std::size_t j = 0; j < n; ++j) {
     const std::size_t i = idx[j];
@@ -230,6 +349,9 @@ SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_uniqu
     m.s12[j] = S(1, 2);
     m.s22[j] = S(2, 2);
     m.opacity[j] = cloud.opacity(i);
+    // Pixels where opacity * exp(-q/2) >= 1/255, i.e. Mahalanobis q <= 2 ln(255 opacity): the exact support of
+    // the 1/255 skip rule, so binning drops nothing that the brute-force definition would composite.
+    m.qmax[j] = m.opacity[j] >= kAlphaMin ? 2.0f * std::log(m.opacity[j] / kAlphaMin) : -1.0f;
     std::memcpy(&m.sh[j * m.K * 3], cloud.sh_of(i), sizeof(float) * m.K * 3);
     const Eigen::Vector3f c0 = eval_sh_color(0, cloud.sh_of(i), Eigen::Vector3f::UnitZ());
     m.cr[j] = c0.x();
@@ -253,7 +375,7 @@ SplatRenderer::~SplatRenderer() = default;
 SplatRenderer::SplatRenderer(SplatRenderer&&) noexcept = default;
 SplatRenderer& SplatRenderer::operator=(SplatRenderer&&) noexcept = default;
 
-std::size_t SplatRenderer::size() const { return impl_->px.size(); }
+std::size_t SplatRenderer::size() const { return impl_->count; }
 int SplatRenderer::sh_degree() const { return impl_->sh_degree; }
 
 void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isometry3d& T_WC,
@@ -274,7 +396,17 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       Eigen::Vector3f(1.0f, 0.0f, tl).normalized(), Eigen::Vector3f(-1.0f, 0.0f, tr).normalized(),
       Eigen::Vector3f(0.0f, 1.0f, tt).normalized(), Eigen::Vector3f(0.0f, -1.0f, tb).normalized()};
 
-  // 1. Cull and project.
+  CameraConsts cam_consts;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) cam_consts.R[r][c] = R_CW(r, c);
+    cam_consts.t[r] = t_CW[r];
+  }
+  cam_consts.o_W = o_W;
+  cam_consts.fx = fx, cam_consts.fy = fy, cam_consts.cx = cx, cam_consts.cy = cy;
+  cam_consts.lim_x = lim_x, cam_consts.lim_y = lim_y, cam_consts.near = near, cam_consts.far = far;
+  cam_consts.W = float(W), cam_consts.H = float(H);
+
+  // 1. Cull chunks against the frustum, project the Gaussians of the others 16 at a time.
   s.splats.clear();
   const std::size_t n = px.size();
   for (std::size_t c = 0; c < chunk_sphere.size(); ++c) {
@@ -286,67 +418,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     for (const auto& pl : planes) outside = outside || pl.dot(pc) < -r;
     if (outside) continue;
     const std::size_t j1 = std::min(n, (c + 1) * std::size_t(kChunk));
-    for (std::size_t j = c * kChunk; j < j1; ++j) {
-      const float op = opacity[j];
-      if (op < kAlphaMin) continue;
-      const Eigen::Vector3f p_W(px[j], py[j], pz[j]);
-      const Eigen::Vector3f p_C = R_CW * p_W + t_CW;
-      const float z = p_C.z();
-      if (z < near || z > far) continue;
-      const float iz = 1.0f / z;
-      const float u = fx * p_C.x() * iz + cx, v = fy * p_C.y() * iz + cy;
-      const float xz = std::clamp(p_C.x() * iz, -lim_x, lim_x), yz = std::clamp(p_C.y() * iz, -lim_y, lim_y);
-      // T = J R_CW, J = [[fx/z, 0, -fx x/z^2], [0, fy/z, -fy y/z^2]] (with the clamped x/z, y/z).
-      const float j00 = fx * iz, j02 = -fx * xz * iz, j11 = fy * iz, j12 = -fy * yz * iz;
-      const Eigen::Vector3f t0 = j00 * R_CW.row(0).transpose() + j02 * R_CW.row(2).transpose();
-      const Eigen::Vector3f t1 = j11 * R_CW.row(1).transpose() + j12 * R_CW.row(2).transpose();
-      // Sigma t for t = t0, t1 (Sigma symmetric).
-      const float a0 = s00[j] * t0.x() + s01[j] * t0.y() + s02[j] * t0.z();
-      const float a1 = s01[j] * t0.x() + s11[j] * t0.y() + s12[j] * t0.z();
-      const float a2 = s02[j] * t0.x() + s12[j] * t0.y() + s22[j] * t0.z();
-      const float b0 = s00[j] * t1.x() + s01[j] * t1.y() + s02[j] * t1.z();
-      const float b1 = s01[j] * t1.x() + s11[j] * t1.y() + s12[j] * t1.z();
-      const float b2 = s02[j] * t1.x() + s12[j] * t1.y() + s22[j] * t1.z();
-      const float c00 = t0.x() * a0 + t0.y() * a1 + t0.z() * a2 + kLowPass;
-      const float c01 = t1.x() * a0 + t1.y() * a1 + t1.z() * a2;
-      const float c11 = t1.x() * b0 + t1.y() * b1 + t1.z() * b2 + kLowPass;
-      const float det = c00 * c11 - c01 * c01;
-      if (!(det > 0.0f)) continue;
-      // Pixels where op * exp(-q/2) >= 1/255, i.e. the Mahalanobis q <= 2 ln(255 op): the exact support of the
-      // 1/255 skip rule, so binning drops nothing the brute-force definition would composite.
-      const float qmax = 2.0f * std::log(op / kAlphaMin);
-      const float rx = std::sqrt(qmax * c00), ry = std::sqrt(qmax * c11);  // exact extents along u and v
-      // Pixel x (centre x + 0.5) can be reached when |x + 0.5 - u| <= rx. Clamp in float before converting.
-      const int x0 = int(std::clamp(std::ceil(u - rx - 0.5f), 0.0f, float(W)));
-      const int x1 = int(std::clamp(std::floor(u + rx - 0.5f) + 1.0f, 0.0f, float(W)));
-      const int y0 = int(std::clamp(std::ceil(v - ry - 0.5f), 0.0f, float(H)));
-      const int y1 = int(std::clamp(std::floor(v + ry - 0.5f) + 1.0f, 0.0f, float(H)));
-      if (x0 >= x1 || y0 >= y1) continue;
-      Splat2D sp2;
-      sp2.u = u;
-      sp2.v = v;
-      const float idet = 1.0f / det;
-      sp2.ca = c11 * idet;
-      sp2.cb = -c01 * idet;
-      sp2.cc = c00 * idet;
-      sp2.opacity = op;
-      sp2.depth = z;
-      if (sh_degree == 0) {
-        sp2.r = cr[j];
-        sp2.g = cg[j];
-        sp2.b = cb[j];
-      } else {
-        const Eigen::Vector3f col = eval_sh_color(sh_degree, &sh[j * K * 3], (p_W - o_W).normalized());
-        sp2.r = col.x();
-        sp2.g = col.y();
-        sp2.b = col.z();
-      }
-      sp2.x0 = std::int16_t(x0);
-      sp2.x1 = std::int16_t(x1);
-      sp2.y0 = std::int16_t(y0);
-      sp2.y1 = std::int16_t(y1);
-      s.splats.push_back(sp2);
-    }
+    for (std::size_t j0 = c * kChunk; j0 < j1; j0 += 16) project_block(j0, cam_consts, s.splats);
   }
 
   // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
@@ -427,8 +499,13 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
           const float dy = float(y) + 0.5f - g.v;
           const float qy = -0.5f * cc * dy * dy;
           const float by = cb * dy;
-          const int stopped = composite_row(T + ry * kTile, accR + ry * kTile, accG + ry * kTile, accB + ry * kTile,
-                                            accD + ry * kTile, xs, g, qy, by, gx0, gx1);
+          float* const Tr = T + ry * kTile;
+          float *const Rr = accR + ry * kTile, *const Gr = accG + ry * kTile, *const Br = accB + ry * kTile;
+          float* const Dr = accD + ry * kTile;
+          const int first8 = std::min(gx0, kTile - 8);
+          const int stopped = gx1 - first8 <= 8
+                                  ? composite_lanes<8>(Tr, Rr, Gr, Br, Dr, xs, first8, g, qy, by, gx0, gx1)
+                                  : composite_lanes<16>(Tr, Rr, Gr, Br, Dr, xs, 0, g, qy, by, gx0, gx1);
           row_live[ry] -= stopped;
           live -= stopped;
         }
