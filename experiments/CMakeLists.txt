@@ -12,3 +12,13 @@ target_link_libraries(gradnav PRIVATE ${GRADNAV_CLI_LIBS})
 
 add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE gradnav_render)
+
+if(TARGET gradnav_planning)
+  add_executable(bench_plan bench_plan.cpp)
+  target_link_libraries(bench_plan PRIVATE gradnav_planning)
+endif()
+
+if(TARGET gradnav_sim)
+  add_executable(bench_sim bench_sim.cpp)
+  target_link_libraries(bench_sim PRIVATE gradnav_sim)
+endif()

@@ -53,8 +53,8 @@ void register_plan_commands(CLI::App& app) {
   plan->add_option("--time-limit", a->time_limit, "Safety time limit of the path search, s")
       ->check(CLI::Range(0.01, 3600.0))
       ->capture_default_str();
-  plan->add_option("--iterations", a->iterations, "Planner iterations per leg (the deterministic budget)")
-      ->check(CLI::Range(1u, 10000000u))
+  plan->add_option("--iterations", a->iterations, "Planner iterations per leg (the deterministic budget; 0 = the planner's default)")
+      ->check(CLI::Range(0u, 10000000u))
       ->capture_default_str();
   plan->add_option("--v-max", a->v_max, "Speed limit, m/s")->check(CLI::Range(0.05, 50.0))->capture_default_str();
   plan->add_option("--a-max", a->a_max, "Acceleration limit, m/s^2")->check(CLI::Range(0.05, 100.0))->capture_default_str();

@@ -1,6 +1,8 @@
 #include "planning/figure.h"
 
 #include <algorithm>
+#include <cmath>
+#include <vector>
 #include <cstdio>
 
 #include <opencv2/imgcodecs.hpp>
@@ -47,21 +49,37 @@ void write_plan_figure(const std::string& png_path, const PlanningScene& scene, 
   View top{0, 1, cv::Rect(margin / 2, margin, panel_w, top_h), b.min().x(), b.min().y(), scale};
   View side{0, 2, cv::Rect(margin / 2, margin + top_h + margin, panel_w, side_h), b.min().x(), b.min().z(), scale};
 
-  // Slices of the obstacle points around the flight.
-  double zmin = 1e9, zmax = -1e9, ymin = 1e9, ymax = -1e9;
-  for (const auto& s : plan.trajectory.samples) {
-    zmin = std::min(zmin, s.p_W.z());
-    zmax = std::max(zmax, s.p_W.z());
-    ymin = std::min(ymin, s.p_W.y());
-    ymax = std::max(ymax, s.p_W.y());
+  // Obstacle points are sliced along the flight: per 0.1 m of x, the top view shows points within 0.3 m of the
+  // trajectory's height there and the side view points within 0.4 m of its lateral position.
+  constexpr double kBin = 0.1, kDz = 0.3, kDy = 0.4;
+  const int nbins = std::max(1, int(std::ceil(b.sizes().x() / kBin)) + 1);
+  std::vector<double> zlo(nbins, 1e9), zhi(nbins, -1e9), ylo(nbins, 1e9), yhi(nbins, -1e9);
+  auto bin_of = [&](double x) { return std::clamp(int((x - b.min().x()) / kBin), 0, nbins - 1); };
+  for (const auto& smp : plan.trajectory.samples) {
+    const int i = bin_of(smp.p_W.x());
+    zlo[i] = std::min(zlo[i], smp.p_W.z());
+    zhi[i] = std::max(zhi[i], smp.p_W.z());
+    ylo[i] = std::min(ylo[i], smp.p_W.y());
+    yhi[i] = std::max(yhi[i], smp.p_W.y());
   }
+  for (int pass = 0; pass < 2; ++pass)  // fill empty bins from their neighbours (forward, then backward)
+    for (int k = 1; k < nbins; ++k) {
+      const int i = pass == 0 ? k : nbins - 1 - k, j = pass == 0 ? i - 1 : i + 1;
+      if (zlo[i] > zhi[i] && zlo[j] <= zhi[j]) {
+        zlo[i] = zlo[j];
+        zhi[i] = zhi[j];
+        ylo[i] = ylo[j];
+        yhi[i] = yhi[j];
+      }
+    }
   const std::vector<Eigen::Vector3f> pts = obstacle_points(scene.obstacles, 0.1);
   for (const View* v : {&top, &side}) {
     cv::rectangle(img, v->rect, cv::Scalar(120, 120, 120), 1);
     for (const Eigen::Vector3f& pf : pts) {
       const Eigen::Vector3d p = pf.cast<double>();
-      if (v == &top && (p.z() < zmin - 0.3 || p.z() > zmax + 0.3)) continue;
-      if (v == &side && (p.y() < ymin - 0.5 || p.y() > ymax + 0.5)) continue;
+      const int i = bin_of(p.x());
+      if (v == &top && (p.z() < zlo[i] - kDz || p.z() > zhi[i] + kDz)) continue;
+      if (v == &side && (p.y() < ylo[i] - kDy || p.y() > yhi[i] + kDy)) continue;
       const cv::Point q = v->to_px(p);
       if (v->rect.contains(q)) cv::rectangle(img, cv::Rect(q.x, q.y, 2, 2), cv::Scalar(165, 165, 165), cv::FILLED);
     }
@@ -84,12 +102,11 @@ void write_plan_figure(const std::string& png_path, const PlanningScene& scene, 
     }
   }
   char title[256];
-  std::snprintf(title, sizeof title, "%s: top view (x-y, z in [%.1f, %.1f] m)   path %.1f m, trajectory %.1f s",
-                scene.spec.name.c_str(), zmin - 0.3, zmax + 0.3, polyline_length(plan.path.path_W),
-                plan.trajectory.duration());
+  std::snprintf(title, sizeof title, "%s: top view (x-y; obstacles within %.1f m of the flight height)   path %.1f m, trajectory %.1f s",
+                scene.spec.name.c_str(), kDz, polyline_length(plan.path.path_W), plan.trajectory.duration());
   cv::putText(img, title, {top.rect.x, top.rect.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  std::snprintf(title, sizeof title, "side view (x-z, y in [%.1f, %.1f] m)   grey: obstacles, black: OMPL path", ymin - 0.5,
-                ymax + 0.5);
+  std::snprintf(title, sizeof title, "side view (x-z; obstacles within %.1f m of the flight's y)   grey: obstacles, black: OMPL path, colour: speed",
+                kDy);
   cv::putText(img, title, {side.rect.x, side.rect.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   // Colour bar.
   const int bx = margin / 2 + panel_w + 25, by = margin, bh = top_h + margin + side_h;

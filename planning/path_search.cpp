@@ -40,6 +40,8 @@ std::string planner_kind_name(PlannerKind kind) {
   return "?";
 }
 
+unsigned default_iterations(PlannerKind kind) { return kind == PlannerKind::kBITstar ? 20000u : 1500u; }
+
 double polyline_length(const std::vector<Eigen::Vector3d>& path_W) {
   double L = 0.0;
   for (std::size_t i = 1; i < path_W.size(); ++i) L += (path_W[i] - path_W[i - 1]).norm();
@@ -152,7 +154,7 @@ PathSearchResult search_path(const std::vector<Eigen::Vector3d>& route, const Ei
       planner->setup();
       const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
       const double remaining = std::max(0.05, o.time_limit - elapsed);
-      ob::IterationTerminationCondition iterations(o.iterations_per_leg);
+      ob::IterationTerminationCondition iterations(o.iterations_per_leg ? o.iterations_per_leg : default_iterations(o.planner));
       const Clock::time_point deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                             std::chrono::duration<double>(remaining));
       bool timed_out = false;

@@ -28,11 +28,17 @@ enum class PlannerKind { kRRTstar, kInformedRRTstar, kBITstar };
 // "rrtstar" | "informed" | "bitstar"; throws gradnav::Error listing the valid names otherwise.
 PlannerKind parse_planner_kind(const std::string& name);
 std::string planner_kind_name(PlannerKind kind);
+// Iterations per leg when PathSearchOptions::iterations_per_leg is 0. A BIT* iteration (one queue step) is
+// far cheaper than an RRT* iteration (one sample with rewiring): 20000 vs 1500 cost about the same time.
+unsigned default_iterations(PlannerKind kind);
 
 struct PathSearchOptions {
+  // Informed RRT* is the default: in bench_plan (legs whose straight segment is blocked: the named scenes
+  // flown start -> goal directly, and a slalom of three walls) it solved every problem, as fast as RRT* and
+  // 3-4x faster than BIT* at their default budgets, with the shortest paths of the three.
   PlannerKind planner = PlannerKind::kInformedRRTstar;
   std::uint32_t seed = 1;               // > 0
-  unsigned iterations_per_leg = 1500;   // planner iterations per leg (the deterministic budget)
+  unsigned iterations_per_leg = 0;      // planner iterations per leg (the deterministic budget); 0 = default_iterations()
   double time_limit = 2.0;              // s, safety limit for the whole search
   double clearance = 0.25;              // m, required distance-field value along the path
   double check_resolution = 0.05;       // m between validity checks along an edge

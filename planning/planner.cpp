@@ -115,6 +115,7 @@ PlanResult plan_reference(const PlanningScene& scene, const PlanOptions& o) {
 
 void write_plan_yaml(const std::string& path, const PlanningScene& scene, const PlanOptions& o, const PlanResult& r) {
   YAML::Emitter out;
+  out.SetDoublePrecision(9);
   out << YAML::BeginMap;
   out << YAML::Comment("Reference trajectory parameters (gradnav plan); the samples are in the CSV beside this file");
   out << YAML::Key << "scene" << YAML::Value << scene.spec.name;

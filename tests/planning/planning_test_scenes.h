@@ -77,7 +77,6 @@ inline SceneSpec wall_with_hole_spec() {
 // Options that keep the tests quick on two cores.
 inline PlanOptions test_options() {
   PlanOptions o;
-  o.search.iterations_per_leg = 1500;
   o.search.time_limit = 10.0;
   return o;
 }
