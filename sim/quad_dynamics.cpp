@@ -36,6 +36,17 @@ void QuadParams::assign_where(const at::Tensor& mask, const QuadParams& o) {
   beta_thrust = at::where(m, o.beta_thrust, beta_thrust);
 }
 
+void QuadParams::assign_rows(const at::Tensor& rows, const QuadParams& o) {
+  mass = mass.index_copy(0, rows, o.mass);
+  max_thrust = max_thrust.index_copy(0, rows, o.max_thrust);
+  inertia = inertia.index_copy(0, rows, o.inertia);
+  kp = kp.index_copy(0, rows, o.kp);
+  kd = kd.index_copy(0, rows, o.kd);
+  drag_k = drag_k.index_copy(0, rows, o.drag_k);
+  beta_rate = beta_rate.index_copy(0, rows, o.beta_rate);
+  beta_thrust = beta_thrust.index_copy(0, rows, o.beta_thrust);
+}
+
 QuadParams QuadParams::to(at::ScalarType dtype) const {
   return {mass.to(dtype),   max_thrust.to(dtype), inertia.to(dtype),   kp.to(dtype),
           kd.to(dtype),     drag_k.to(dtype),     beta_rate.to(dtype), beta_thrust.to(dtype)};
@@ -106,6 +117,13 @@ QuadState QuadState::where(const at::Tensor& mask, const QuadState& o) const {
           at::where(m, o.q_WB, q_WB),       at::where(m, o.omega_B, omega_B),
           at::where(m, o.alpha_B, alpha_B), at::where(m, o.cmd_rate_B, cmd_rate_B),
           at::where(m, o.cmd_thrust, cmd_thrust), at::where(m, o.a_W, a_W)};
+}
+
+QuadState QuadState::with_rows(const at::Tensor& rows, const QuadState& o) const {
+  return {p_W.index_copy(0, rows, o.p_W),         v_W.index_copy(0, rows, o.v_W),
+          q_WB.index_copy(0, rows, o.q_WB),       omega_B.index_copy(0, rows, o.omega_B),
+          alpha_B.index_copy(0, rows, o.alpha_B), cmd_rate_B.index_copy(0, rows, o.cmd_rate_B),
+          cmd_thrust.index_copy(0, rows, o.cmd_thrust), a_W.index_copy(0, rows, o.a_W)};
 }
 
 QuadState QuadState::select(int64_t i) const {

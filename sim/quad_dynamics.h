@@ -42,6 +42,9 @@ struct QuadParams {
   at::Tensor hover_thrust() const;  // [N, 1] m g / T_max
   // Rows where `mask` [N] (bool) is true are replaced by the rows of `other` (same N).
   void assign_where(const at::Tensor& mask, const QuadParams& other);
+  // Rows `rows` (int64 [k]) are replaced by the k rows of `sub` (out of place: tensors already saved by autograd
+  // are not modified).
+  void assign_rows(const at::Tensor& rows, const QuadParams& sub);
   QuadParams to(at::ScalarType dtype) const;
   QuadParams select(int64_t index) const;  // one env, as N = 1
 };
@@ -65,6 +68,8 @@ struct QuadState {
   QuadState detached() const;
   // Rows where `mask` [N] is true come from `other`; the others keep their autograd history.
   QuadState where(const at::Tensor& mask, const QuadState& other) const;
+  // Rows `rows` (int64 [k]) come from the k rows of `sub`, out of place.
+  QuadState with_rows(const at::Tensor& rows, const QuadState& sub) const;
   QuadState select(int64_t index) const;  // one env, as N = 1
 };
 

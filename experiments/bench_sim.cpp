@@ -1,0 +1,203 @@
+// Simulation benchmark: env-steps per second of the navigation environment (sim/nav_env.h) with rendering, for
+// 128 envs on long_traj_mid at the default 64x36 camera, with the per-stage breakdown of the step (the paper's
+// simulation-time table: dynamics, rendering, collision check). Three modes:
+//   forward (no autograd)      env.step under NoGradGuard, as in evaluation and PPO-style rollouts
+//   forward (autograd)         env.step recording the graph, as in a SHAC rollout
+//   forward + backward         a 32-step horizon rolled out through a small differentiable policy, then
+//                              backward of the summed reward to the policy parameters (SHAC's actor loss)
+// Prints Markdown tables; not a test.
+//   bench_sim [--scene long_traj_mid] [--envs 128] [--steps 64] [--horizon 32] [--horizons 2] [--threads 0]
+//             [--width 64 --height 36] [--reference plan|route]
+#include <malloc.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <thread>
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+
+#include "sim/nav_env.h"
+
+using namespace gradnav;
+using namespace gradnav::sim;
+
+namespace {
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// A fixed small policy a = tanh(hover + 0.3 tanh(o W)), differentiable in W: enough to exercise the graph.
+struct TinyPolicy {
+  at::Tensor W;
+  at::Tensor hover_action;
+  at::Tensor operator()(const at::Tensor& obs) const {
+    const at::Tensor o = (obs - obs.mean(0, true)) / (obs.std(0, true, true) + 1e-3);
+    return (hover_action + 0.3 * at::tanh(at::matmul(o, W))).clamp(-1.0, 1.0);
+  }
+};
+
+struct Row {
+  std::string mode;
+  double steps_per_s = 0, ms_per_step = 0, dyn = 0, render = 0, collision = 0, other = 0, backward = 0;
+  int episodes_ended = 0;
+};
+
+void print_rows(const std::vector<Row>& rows, int envs) {
+  std::printf("| mode | env-steps/s | ms per step (%d envs) | dynamics | rendering | collision/obstacle | other | backward |\n",
+              envs);
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (const Row& r : rows) {
+    const double total = r.dyn + r.render + r.collision + r.other + r.backward;
+    auto pct = [&](double x) { return total > 0 ? 100.0 * x / total : 0.0; };
+    char back[64];
+    if (r.backward > 0) std::snprintf(back, sizeof back, "%.1f ms (%.0f%%)", r.backward, pct(r.backward));
+    else std::snprintf(back, sizeof back, "-");
+    std::printf("| %s | %.0f | %.1f | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %s |\n",
+                r.mode.c_str(), r.steps_per_s, r.ms_per_step, r.dyn, pct(r.dyn), r.render, pct(r.render), r.collision,
+                pct(r.collision), r.other, pct(r.other), back);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Big temporaries go back to the OS on every free by default; keeping them steadies timings (DESIGN §2).
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
+  NavEnvConfig cfg;
+  int steps = 64, horizon = 32, horizons = 2;
+  std::string reference = "plan";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--scene") cfg.scene = v;
+    else if (k == "--envs") cfg.num_envs = std::stoi(v);
+    else if (k == "--steps") steps = std::stoi(v);
+    else if (k == "--horizon") horizon = std::stoi(v);
+    else if (k == "--horizons") horizons = std::stoi(v);
+    else if (k == "--threads") cfg.num_threads = std::stoi(v);
+    else if (k == "--width") cfg.render.width = std::stoi(v);
+    else if (k == "--height") cfg.render.height = std::stoi(v);
+    else if (k == "--reference") reference = v;
+    else {
+      std::fprintf(stderr, "bench_sim: unknown option %s\n", k.c_str());
+      return 2;
+    }
+  }
+  if (reference == "route") cfg.reference.source = ReferenceConfig::Source::kRoute;
+  else if (reference != "plan") {
+    std::fprintf(stderr, "bench_sim: --reference must be plan or route\n");
+    return 2;
+  }
+  if ((cfg.render.width == 0) != (cfg.render.height == 0)) {
+    std::fprintf(stderr, "bench_sim: give both --width and --height\n");
+    return 2;
+  }
+
+  const double t_build = now_s();
+  NavEnv env(cfg);
+  const double build_s = now_s() - t_build;
+  const int n = env.num_envs();
+  at::manual_seed(0);
+  TinyPolicy policy;
+  policy.W = (at::randn({kObsDim, kActionDim}) * 0.1).requires_grad_(true);
+  {
+    const double c = cfg.dynamics.hover_thrust();
+    const double lo = cfg.dynamics.thrust_range.lo, hi = cfg.dynamics.thrust_range.hi;
+    policy.hover_action = at::tensor({0.0f, 0.0f, 0.0f, float(2.0 * (c - lo) / (hi - lo) - 1.0)});
+  }
+  std::printf("## bench_sim: %s, %d envs, camera %dx%d, %d threads (LibTorch %d), %zu obstacle points\n\n",
+              env.scene().name.c_str(), n, env.camera().width, env.camera().height,
+              cfg.num_threads > 0 ? cfg.num_threads : int(std::thread::hardware_concurrency()), at::get_num_threads(),
+              env.obstacles().size());
+  std::printf("environment construction (scene load, KD-tree, reference planning): %.2f s\n\n", build_s);
+
+  std::vector<Row> rows;
+  int ended = 0;
+  auto collect = [&](Row& r, const StepTimings& t, double wall, int nsteps) {
+    r.steps_per_s = double(n) * nsteps / wall;
+    r.ms_per_step = 1e3 * wall / nsteps;
+    r.dyn = 1e3 * t.dynamics_s / nsteps;
+    r.render = 1e3 * t.render_s / nsteps;
+    r.collision = 1e3 * t.collision_s / nsteps;
+    r.other = 1e3 * t.other_s / nsteps;
+    r.episodes_ended = ended;
+  };
+
+  // Warm-up (allocations, page faults, thread pools).
+  {
+    at::NoGradGuard ng;
+    Observation o = env.reset();
+    for (int t = 0; t < 4; ++t) o = env.step(policy(o.obs)).next;
+  }
+
+  {  // forward, no autograd
+    at::NoGradGuard ng;
+    Observation o = env.reset();
+    env.reset_timings();
+    ended = 0;
+    const double t0 = now_s();
+    for (int t = 0; t < steps; ++t) {
+      StepResult r = env.step(policy(o.obs));
+      ended += int(r.finished.size());
+      o = r.next;
+    }
+    Row row{"forward (no autograd)"};
+    collect(row, env.timings(), now_s() - t0, steps);
+    rows.push_back(row);
+  }
+  {  // forward with autograd recording, detached every horizon
+    Observation o = env.reset();
+    env.reset_timings();
+    ended = 0;
+    const double t0 = now_s();
+    for (int t = 0; t < steps; ++t) {
+      if (t % horizon == 0) {
+        env.detach();
+        o = env.observation();
+      }
+      StepResult r = env.step(policy(o.obs));
+      ended += int(r.finished.size());
+      o = r.next;
+    }
+    Row row{"forward (autograd)"};
+    collect(row, env.timings(), now_s() - t0, steps);
+    rows.push_back(row);
+  }
+  double grad_norm = 0.0;
+  {  // forward + backward through a horizon
+    Observation o = env.reset();
+    env.reset_timings();
+    ended = 0;
+    double backward_s = 0.0;
+    const double t0 = now_s();
+    for (int h = 0; h < horizons; ++h) {
+      env.detach();
+      o = env.observation();
+      at::Tensor loss = at::zeros({}, at::kFloat);
+      for (int t = 0; t < horizon; ++t) {
+        StepResult r = env.step(policy(o.obs));
+        ended += int(r.finished.size());
+        loss = loss - r.reward.sum() / double(n * horizon);
+        o = r.next;
+      }
+      const double b0 = now_s();
+      if (policy.W.grad().defined()) policy.W.mutable_grad().zero_();
+      loss.backward();
+      backward_s += now_s() - b0;
+      grad_norm = policy.W.grad().norm().item<double>();
+    }
+    const int nsteps = horizon * horizons;
+    Row row{"forward + backward (horizon " + std::to_string(horizon) + ")"};
+    collect(row, env.timings(), now_s() - t0, nsteps);
+    row.backward = 1e3 * backward_s / nsteps;
+    rows.push_back(row);
+  }
+  print_rows(rows, n);
+  std::printf("\nms columns are per env.step() of all %d envs (backward: per step of the horizon). Episodes that "
+              "ended during the runs: %d, %d, %d. |dLoss/dW| = %.3g (finite gradients reached the policy).\n",
+              n, rows[0].episodes_ended, rows[1].episodes_ended, rows[2].episodes_ended, grad_norm);
+  return 0;
+}
