@@ -5,6 +5,7 @@
 #include "planning_test_scenes.h"
 #include "render/conventions.h"
 #include "render/error.h"
+#include "render/scene_synth.h"
 
 using namespace gradnav;
 using namespace gradnav::planning;
@@ -165,4 +166,26 @@ TEST_CASE("same seed, same trajectory", "[planning][determinism]") {
   for (std::size_t i = 0; i < a.path.path_W.size(); ++i) CHECK(a.path.path_W[i] == b.path.path_W[i]);
   REQUIRE(a.trajectory.size() == b.trajectory.size());
   for (std::size_t k = 0; k < a.trajectory.size(); ++k) CHECK(a.trajectory.samples[k].p_W == b.trajectory.samples[k].p_W);
+}
+
+TEST_CASE("named scenes: every default scene gets a valid reference trajectory", "[planning][named]") {
+  const PlanOptions o;  // the defaults `gradnav plan` uses
+  for (const std::string& name : named_scene_names()) {
+    INFO("scene " << name);
+    const SynthScene synth = synthesize_scene(name);
+    const PlanningScene scene = build_planning_scene(synth.spec, synth.cloud, o);
+    const PlanResult r = plan_reference(scene, o);
+    INFO(r.validation.summary());
+    CHECK(r.validation.ok());
+    CHECK(r.trajectory.duration() > 2.0);
+    if (synth.spec.gate) {  // the gate centre is on the route and passed within tolerance
+      bool on_route = false;
+      for (std::size_t m = 0; m < r.route_W.size(); ++m)
+        if ((r.route_W[m] - synth.spec.gate->center_W).norm() < 0.05) {
+          on_route = true;
+          CHECK(r.validation.route_errors[m] <= o.waypoint_tolerance);
+        }
+      CHECK(on_route);
+    }
+  }
 }
