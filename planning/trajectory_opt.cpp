@@ -230,15 +230,16 @@ OptimizedTrajectory optimize_trajectory(const std::vector<Eigen::Vector3d>& path
   result.initial_cost = summary.initial_cost;
   result.final_cost = summary.final_cost;
 
-  // 4. Stretch time until the limits hold on a dense sampling, then round the duration up to whole steps.
+  // 4. Stretch time until the limits hold on a dense sampling (against 0.998 of each limit, so that a maximum
+  //    between dense samples cannot exceed it), then round the duration up to whole output steps.
   double ratio = 1.0;
+  const double vl = 0.998 * o.v_max, al = 0.998 * o.a_max;
   for (int s = 0; s < nseg; ++s)
-    for (int k = 0; k <= 16; ++k) {
-      const double t = (s + k / 16.0) * sp.knot_dt;
-      ratio = std::max(ratio, sp.evaluate(t, 1).norm() / o.v_max);
-      ratio = std::max(ratio, std::sqrt(sp.evaluate(t, 2).norm() / o.a_max));
+    for (int k = 0; k <= 32; ++k) {
+      const double t = (s + k / 32.0) * sp.knot_dt;
+      ratio = std::max(ratio, sp.evaluate(t, 1).norm() / vl);
+      ratio = std::max(ratio, std::sqrt(sp.evaluate(t, 2).norm() / al));
     }
-  if (ratio > 1.0) ratio *= 1.0 + 1e-6;
   result.time_stretch = ratio;
   sp.knot_dt *= ratio;
   const double T = std::ceil(sp.duration() / o.output_dt - 1e-9) * o.output_dt;

@@ -1,11 +1,14 @@
 // The whole pipeline on hand-built scenes: path search, optimization, validation and their failures.
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+
 #include "planning/planner.h"
 #include "planning_test_scenes.h"
 #include "render/conventions.h"
 #include "render/error.h"
 #include "render/scene_synth.h"
+#include "render/splat_io.h"
 
 using namespace gradnav;
 using namespace gradnav::planning;
@@ -188,4 +191,28 @@ TEST_CASE("named scenes: every default scene gets a valid reference trajectory",
       CHECK(on_route);
     }
   }
+}
+
+TEST_CASE("scene files: the splat is loaded and moved into W by the scene's transform", "[planning][io]") {
+  const auto dir = std::filesystem::temp_directory_path() / "gradnav_test_plan_scene";
+  std::filesystem::create_directories(dir);
+  // The corridor stored in a file frame rotated 90 deg about z and shifted; the YAML's transform undoes both.
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d t(5, 0, 0);
+  GaussianCloud file_cloud = test::corridor_cloud();
+  file_cloud.transform(1.0, R.transpose(), -(R.transpose() * t));
+  write_ply((dir / "corridor.ply").string(), file_cloud);
+  SceneSpec spec = test::corridor_spec();
+  spec.splat_path = (dir / "corridor.ply").string();
+  spec.transform_rotation = Eigen::Quaterniond(R);
+  spec.transform_translation = t;
+  spec.save((dir / "corridor.yaml").string());
+  const PlanOptions o = test::test_options();
+  const PlanningScene scene = load_planning_scene((dir / "corridor.yaml").string(), o);
+  const Eigen::AlignedBox3d box = scene.obstacles.bounds();
+  CHECK(box.min().x() == Approx(-0.2).margin(0.03));  // the room's walls are back at x = 0 and x = 10
+  CHECK(box.max().x() == Approx(10.2).margin(0.03));
+  const PlanResult r = plan_reference(scene, o);
+  CHECK(r.validation.ok());
+  std::filesystem::remove_all(dir);
 }
