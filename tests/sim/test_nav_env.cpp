@@ -1,0 +1,463 @@
+// The navigation environment (sim/nav_env.h): observation layout, resets, per-env rewards and waypoints, the FOV
+// obstacle distance, terminations vs time-outs, success, determinism, gradients through step, and YAML config.
+#include "tests/sim/torch_catch.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "render/conventions.h"
+#include "render/error.h"
+#include "render/scene_synth.h"
+#include "sim/nav_env.h"
+
+using namespace gradnav;
+using namespace gradnav::sim;
+using Eigen::Vector3d;
+
+namespace {
+
+// One small synthesized scene shared by the tests (a coarse long_traj_mid: fast to render).
+const SynthScene& test_scene() {
+  static const SynthScene scene = [] {
+    SynthOptions o;
+    o.seed = 1;
+    o.target_gaussians = 12000;
+    return synthesize_scene("long_traj_mid", o);
+  }();
+  return scene;
+}
+
+NavEnvConfig small_config(int n) {
+  NavEnvConfig c;
+  c.num_envs = n;
+  c.num_threads = 2;
+  c.reference.source = ReferenceConfig::Source::kRoute;
+  c.dynamics.thrust_noise_std = 0.0;
+  c.dynamics.body_rate_noise_std = 0.0;
+  return c;
+}
+
+std::unique_ptr<NavEnv> make_env(const NavEnvConfig& c) {
+  return std::make_unique<NavEnv>(c, test_scene().spec, test_scene().cloud);
+}
+
+// Every env hovering still: zero rates, its own hover thrust.
+at::Tensor hover_action(NavEnv& env) {
+  const at::Tensor c = env.params().hover_thrust();
+  const at::Tensor u = at::cat({at::zeros({env.num_envs(), 3}, c.options()), c}, 1);
+  return env.dynamics().action_from_command(u);
+}
+
+// The current state with env i moved to p (at rest, level, at the start yaw) and optionally a velocity.
+QuadState placed(const NavEnv& env, int i, const Vector3d& p, double yaw = 0.0, const Vector3d& v = Vector3d::Zero()) {
+  QuadState s = env.state().detached();
+  const auto dt = s.p_W.scalar_type();
+  const Eigen::Vector4d q = quat_to_wxyz(quat_from_rpy(0, 0, yaw));
+  s.p_W = s.p_W.clone();
+  s.v_W = s.v_W.clone();
+  s.q_WB = s.q_WB.clone();
+  s.omega_B = at::zeros_like(s.omega_B);
+  s.p_W[i] = at::tensor({p.x(), p.y(), p.z()}, at::kDouble).to(dt);
+  s.v_W[i] = at::tensor({v.x(), v.y(), v.z()}, at::kDouble).to(dt);
+  s.q_WB[i] = at::tensor({q[0], q[1], q[2], q[3]}, at::kDouble).to(dt);
+  return s;
+}
+
+Vector3d row3(const at::Tensor& t, int i) {
+  const at::Tensor r = t[i].detach().to(at::kDouble).contiguous();
+  return {r[0].item<double>(), r[1].item<double>(), r[2].item<double>()};
+}
+
+// A spot 0.35 m in front of the room's end wall (x = 14) with nothing but the wall within 0.6 m.
+Vector3d end_wall_spot(const NavEnv& env) {
+  const auto& pts = env.obstacles().points();
+  for (const auto& w : pts) {
+    if (w.x() < 13.99f || w.z() < 1.0f || w.z() > 2.0f) continue;
+    const Eigen::Vector3f p = w - Eigen::Vector3f(0.35f, 0, 0);
+    bool clear = true;
+    for (const auto& x : pts) clear = clear && ((x - p).norm() > 0.6f || x.x() > 13.95f);
+    if (clear) return p.cast<double>();
+  }
+  FAIL("no clear spot in front of the end wall");
+  return Vector3d::Zero();
+}
+
+int term_index(const std::string& name) {
+  const auto& names = NavEnv::reward_term_names();
+  return int(std::find(names.begin(), names.end(), name) - names.begin());
+}
+
+}  // namespace
+
+TEST_CASE("observations follow the documented layout", "[sim][env]") {
+  NavEnvConfig c = small_config(3);
+  c.observation_noise = 0.0;
+  auto env = make_env(c);
+  const Observation& o = env->observation();
+  REQUIRE(o.obs.sizes() == at::IntArrayRef({3, kObsDim}));
+  REQUIRE(o.privileged.sizes() == at::IntArrayRef({3, kPrivilegedDim}));
+  REQUIRE(kPrivilegedDim == 43);
+  const int H = env->camera().height, W = env->camera().width;
+  CHECK(H == 36);
+  CHECK(W == 64);
+  REQUIRE(o.rgb.sizes() == at::IntArrayRef({3, H, W, 3}));
+  REQUIRE(o.depth.sizes() == at::IntArrayRef({3, H, W}));
+  CHECK(!o.rgb.requires_grad());
+  CHECK(o.rgb.min().item<float>() >= 0.0f);
+  CHECK(o.rgb.max().item<float>() <= 1.0f);
+  CHECK(o.depth.min().item<float>() > 0.0f);
+
+  StepResult r = env->step(hover_action(*env));
+  const QuadState& s = env->state();
+  const at::Tensor ob = r.next.obs, pr = r.next.privileged;
+  using namespace obs_layout;
+  CHECK(at::allclose(ob.select(1, kHeight), s.p_W.select(1, 2)));
+  at::Tensor q = s.q_WB * (1.0 - 2.0 * (s.q_WB.narrow(1, 0, 1) < 0).to(s.q_WB.scalar_type()));
+  CHECK(at::allclose(ob.narrow(1, kQuat, 4), q));
+  CHECK(at::allclose(ob.narrow(1, kVelocity, 3), s.v_W));
+  CHECK(at::allclose(ob.narrow(1, kCommand, 3), s.cmd_rate_B));
+  CHECK(at::allclose(ob.narrow(1, kCommand + 3, 1), s.cmd_thrust));
+  CHECK(at::allclose(pr.narrow(1, 0, kObsDim), ob));  // no noise configured
+  CHECK(at::allclose(pr.narrow(1, kPrivPosition, 3), s.p_W));
+  // d_t: the depth image average-pooled to 4 x 6 cells (rows from the top, columns from the left).
+  const at::Tensor depth = r.next.depth[1];
+  const int r0 = 1 * H / 4, r1 = (2 * H + 3) / 4, c0 = 2 * W / 6, c1 = (3 * W + 5) / 6;  // cell (1, 2)
+  const double cell = depth.slice(0, r0, r1).slice(1, c0, c1).mean().item<double>();
+  CHECK(pr[1][kPrivDepth + 1 * 6 + 2].item<double>() == Approx(cell).epsilon(1e-5));
+  CHECK(pr.narrow(1, kPrivDepth, kDepthPriorDim).max().item<double>() <= c.render.depth_max + 1e-6);
+  // Previous command after a second step = this step's command.
+  StepResult r2 = env->step(hover_action(*env));
+  CHECK(at::allclose(r2.next.obs.narrow(1, kPrevCommand, 4), ob.narrow(1, kCommand, 4)));
+}
+
+TEST_CASE("observation noise is uniform on h, q, v only and absent from the privileged state", "[sim][env]") {
+  NavEnvConfig c = small_config(64);
+  c.observation_noise = 0.1;
+  c.render.enabled = false;
+  auto env = make_env(c);
+  const Observation& o = env->observation();
+  const at::Tensor diff = o.obs - o.privileged.narrow(1, 0, kObsDim);
+  CHECK(diff.narrow(1, 0, 8).abs().max().item<double>() <= 0.05 + 1e-6);
+  CHECK(diff.narrow(1, 0, 8).abs().max().item<double>() > 0.03);
+  CHECK(diff.narrow(1, 8, 8).abs().max().item<double>() == 0.0);
+  // Without rendering, d_t holds depth_max and no images are returned.
+  CHECK(!o.rgb.defined());
+  CHECK(o.privileged.narrow(1, obs_layout::kPrivDepth, kDepthPriorDim).min().item<double>() == c.render.depth_max);
+}
+
+TEST_CASE("resets randomize the start (paper Sec. IV-B) and the dynamics per env", "[sim][env]") {
+  NavEnvConfig c = small_config(64);
+  c.render.enabled = false;
+  auto env = make_env(c);
+  const Vector3d start = env->scene().start_W;
+  const at::Tensor p = env->state().p_W.to(at::kDouble);
+  for (int a = 0; a < 3; ++a) {
+    const at::Tensor d = p.select(1, a) - start[a];
+    CHECK(d.abs().max().item<double>() <= 0.5);
+    CHECK(d.std().item<double>() > 0.2);  // spread over the 1 m cube
+  }
+  const at::Tensor q = env->state().q_WB.to(at::kDouble).contiguous();
+  double max_angle = 0.0;
+  for (int i = 0; i < 64; ++i) {
+    const Eigen::Quaterniond qi(q[i][0].item<double>(), q[i][1].item<double>(), q[i][2].item<double>(),
+                                q[i][3].item<double>());
+    const Eigen::Vector3d ypr = qi.toRotationMatrix().eulerAngles(2, 1, 0);
+    for (int a = 0; a < 3; ++a) {
+      const double ang = std::remainder(ypr[a], M_PI);  // eulerAngles may return the equivalent (+pi) triple
+      max_angle = std::max(max_angle, std::abs(ang));
+    }
+  }
+  CHECK(max_angle <= 0.25 + 1e-6);
+  CHECK(max_angle > 0.15);
+  CHECK(env->params().mass.std().item<double>() > 0.05);
+  CHECK(env->state().v_W.abs().max().item<double>() == 0.0);
+  // Each vehicle starts at its own hover thrust.
+  CHECK(at::allclose(env->state().cmd_thrust, env->params().hover_thrust()));
+}
+
+TEST_CASE("hovering survives and earns the survival reward; rewards are per env", "[sim][env]") {
+  NavEnvConfig c = small_config(4);
+  c.start.position_range = 0.0;
+  c.start.attitude_range = 0.0;
+  c.observation_noise = 0.0;
+  auto env = make_env(c);
+  const at::Tensor hover = hover_action(*env);
+  StepResult r;
+  for (int t = 0; t < 20; ++t) r = env->step(hover);
+  CHECK(!r.terminated.any().item<bool>());
+  CHECK(!r.truncated.any().item<bool>());
+  CHECK((r.reward_terms.select(1, term_index("survival")) == c.rewards.survival).all().item<bool>());
+  CHECK(at::allclose(r.reward, r.reward_terms.sum(1)));
+  CHECK(r.reward_terms.size(1) == int64_t(NavEnv::reward_term_names().size()));
+  // Per env: a different action in env 0 changes env 0's reward only (the reference summed thrust penalties over
+  // the batch, reference §19 B5).
+  auto env2 = make_env(c);
+  at::Tensor other = hover.clone();
+  other[0][3] = other[0][3] + 0.5;
+  other[0][0] = 0.7;
+  StepResult a = make_env(c)->step(hover), b = env2->step(other);
+  CHECK(a.reward[0].item<double>() != Approx(b.reward[0].item<double>()));
+  CHECK(at::allclose(a.reward.narrow(0, 1, 3), b.reward.narrow(0, 1, 3)));
+}
+
+TEST_CASE("the next waypoint is tracked per env, in order", "[sim][env]") {
+  NavEnvConfig c = small_config(2);
+  c.render.enabled = false;
+  auto env = make_env(c);
+  const auto& wps = env->waypoints();
+  REQUIRE(wps.size() == 4);  // long_traj_mid: four waypoints, the goal is the last one
+  // Env 0 jumps to the second waypoint first: not "reached in order", so nothing counts.
+  {
+    auto other = make_env(c);
+    other->set_state(placed(*other, 0, wps[1]));
+    other->step(hover_action(*other));
+    CHECK(other->waypoints_reached()[0] == 0);
+  }
+  env->set_state(placed(*env, 0, wps[0]));
+  StepResult r = env->step(hover_action(*env));
+  CHECK(env->waypoints_reached()[0] == 1);
+  CHECK(env->waypoints_reached()[1] == 0);
+  // Next step: the rewarded waypoint is now wps[1], so the waypoint reward falls from ~2 exp(0).
+  CHECK(r.reward_terms[0][term_index("waypoint")].item<double>() == Approx(c.rewards.waypoint).epsilon(0.05));
+  StepResult r2 = env->step(hover_action(*env));
+  const double d1 = (wps[1] - row3(env->state().p_W, 0)).norm();
+  CHECK(r2.reward_terms[0][term_index("waypoint")].item<double>() ==
+        Approx(c.rewards.waypoint * std::exp(-d1)).epsilon(0.02));
+  env->set_state(placed(*env, 0, wps[1]));
+  env->step(hover_action(*env));
+  CHECK(env->waypoints_reached()[0] == 2);
+}
+
+TEST_CASE("the FOV obstacle distance is the nearest obstacle point in the 120 deg cone ahead", "[sim][env]") {
+  NavEnvConfig c = small_config(2);
+  c.render.enabled = false;
+  auto env = make_env(c);
+  // Facing the end wall (x = 14 in the synthesized room) from 0.35 m, and facing away from it.
+  const Vector3d p = end_wall_spot(*env);
+  QuadState s = placed(*env, 0, p, 0.0);
+  s = QuadState(s);
+  const QuadState s1 = placed(*env, 1, p, M_PI);
+  s.p_W[1] = s1.p_W[1];
+  s.q_WB[1] = s1.q_WB[1];
+  s.v_W[1] = s1.v_W[1];
+  env->set_state(s);
+  const auto fov = env->fov_obstacle_distance();
+  double best = 1e30;
+  for (const auto& x : env->obstacles().points()) {
+    const Vector3d d = x.cast<double>() - p;
+    if (d.norm() < 0.5 && d.x() >= 0.5 * d.norm()) best = std::min(best, d.norm());
+  }
+  REQUIRE(best < 0.5);
+  CHECK(fov[0] == Approx(best).epsilon(1e-4));
+  CHECK(fov[1] == ObstacleIndex::kNone);  // nothing within 0.5 m in the cone behind
+  // Reward: min(d, 0.5) for env 0 and the full 0.5 for env 1; its gradient pushes env 0 away from the wall.
+  const at::Tensor hover = hover_action(*env);
+  QuadState g = env->state();
+  g.p_W = g.p_W.detach().clone().requires_grad_(true);
+  env->set_state(g);
+  StepResult r = env->step(hover);
+  const int k = term_index("obstacle");
+  CHECK(r.reward_terms[0][k].item<double>() < 0.5 * c.rewards.obstacle);
+  CHECK(r.reward_terms[0][k].item<double>() == Approx(c.rewards.obstacle * fov[0]).margin(0.02));
+  CHECK(r.reward_terms[1][k].item<double>() == Approx(0.5 * c.rewards.obstacle));
+  const at::Tensor obstacle_term = at::stack({r.reward}, 0);  // keep the graph alive
+  (void)obstacle_term;
+}
+
+TEST_CASE("the obstacle reward's gradient points away from the obstacle", "[sim][env]") {
+  NavEnvConfig c = small_config(1);
+  c.render.enabled = false;
+  // Isolate the obstacle term.
+  RewardConfig zero;
+  for (double* w : {&zero.survival, &zero.linear_velocity, &zero.pose, &zero.height, &zero.action, &zero.action_rate,
+                    &zero.smoothness, &zero.yaw_alignment, &zero.waypoint, &zero.out_of_map, &zero.ref_tracking})
+    *w = 0.0;
+  c.rewards = zero;
+  auto env = make_env(c);
+  QuadState s = placed(*env, 0, end_wall_spot(*env));
+  s.p_W = s.p_W.detach().clone().requires_grad_(true);
+  const at::Tensor p0 = s.p_W;
+  env->set_state(s);
+  StepResult r = env->step(hover_action(*env));
+  REQUIRE(r.reward[0].item<double>() < 0.5);
+  r.reward.sum().backward();
+  REQUIRE(p0.grad().defined());
+  CHECK(p0.grad()[0][0].item<double>() < 0.0);  // moving toward -x (away from the wall ahead) increases reward
+}
+
+TEST_CASE("early terminations are told apart from time-outs", "[sim][env]") {
+  NavEnvConfig c = small_config(6);
+  c.render.enabled = false;
+  c.start.position_range = 0.0;
+  c.start.attitude_range = 0.0;
+  auto env = make_env(c);
+  const Eigen::AlignedBox3d& B = env->scene().bounds_W;
+  QuadState s = env->state().detached();
+  auto put = [&](int i, const Vector3d& p, const Vector3d& v = Vector3d::Zero()) {
+    const QuadState t = placed(*env, i, p, 0.0, v);
+    s.p_W = t.p_W.clone();
+    s.v_W = t.v_W.clone();
+    s.p_W = s.p_W.clone();
+    return t;
+  };
+  s = put(0, Vector3d(0, 0, 3.2));                     // above the 3 m ceiling
+  s = [&] { QuadState t = placed(*env, 1, Vector3d(0, 0, -0.2)); t.p_W[0] = s.p_W[0]; return t; }();
+  s.v_W[2] = at::tensor({25.0, 0.0, 0.0}, at::kDouble).to(s.v_W.scalar_type());  // faster than 20 m/s
+  s.p_W[3] = at::tensor({B.max().x() + 3.5, 0.0, 1.3}, at::kDouble).to(s.p_W.scalar_type());  // out of map
+  // 3 cm from an obstacle point (a wall Gaussian's mean), facing it.
+  const auto& pts = env->obstacles().points();
+  Eigen::Vector3f wall = pts[0];
+  for (const auto& x : pts)
+    if (std::abs(x.z() - 1.3f) < 0.2f && x.x() < wall.x()) wall = x;  // a point of the x = -2 wall
+  s.p_W[4] = at::tensor({wall.x() + 0.03, double(wall.y()), double(wall.z())}, at::kDouble).to(s.p_W.scalar_type());
+  env->set_state(s);
+  StepResult r = env->step(hover_action(*env));
+  std::vector<Termination> reasons(6, Termination::kNone);
+  for (const auto& e : r.finished) reasons[e.env] = e.reason;
+  CHECK(reasons[0] == Termination::kCeiling);
+  CHECK(reasons[1] == Termination::kFloor);
+  CHECK(reasons[2] == Termination::kSpeed);
+  CHECK(reasons[3] == Termination::kOutOfMap);
+  CHECK(reasons[4] == Termination::kCollision);
+  CHECK(reasons[5] == Termination::kNone);
+  for (int i = 0; i < 5; ++i) {
+    CHECK(r.terminated[i].item<bool>());
+    CHECK(!r.truncated[i].item<bool>());
+    CHECK(r.reward_terms[i][term_index("survival")].item<double>() == 0.0);
+    // Reset to the start; `final` keeps the pre-reset observation.
+    CHECK((row3(env->state().p_W, i) - env->scene().start_W).norm() < 0.05);
+    const at::Tensor pf = r.final.privileged[i].narrow(0, obs_layout::kPrivPosition, 3);
+    const at::Tensor pn = r.next.privileged[i].narrow(0, obs_layout::kPrivPosition, 3);
+    CHECK((pf - pn).norm().item<double>() > 0.05);
+    CHECK(env->episode_steps()[i] == 0);
+  }
+  CHECK(!r.terminated[5].item<bool>());
+  CHECK(at::equal(r.final.obs[5], r.next.obs[5]));
+  for (const auto& e : r.finished) CHECK(!e.success);
+
+  // Time-out: truncated, not terminated, and the episode counter restarts.
+  NavEnvConfig ct = c;
+  ct.episode_length = 5;
+  auto env_t = make_env(ct);
+  StepResult rt;
+  for (int t = 0; t < 5; ++t) {
+    rt = env_t->step(hover_action(*env_t));
+    if (t < 4) CHECK(!rt.truncated.any().item<bool>());
+  }
+  CHECK(rt.truncated.all().item<bool>());
+  CHECK(!rt.terminated.any().item<bool>());
+  REQUIRE(rt.finished.size() == 6);
+  CHECK(rt.finished[0].reason == Termination::kTimeLimit);
+  CHECK(rt.finished[0].length == 5);
+  CHECK(!rt.finished[0].success);  // no waypoint reached
+  CHECK(env_t->episode_steps()[0] == 0);
+}
+
+TEST_CASE("success needs every waypoint in order, no crash and enough clearance", "[sim][env]") {
+  NavEnvConfig c = small_config(1);
+  c.render.enabled = false;
+  c.success.end_on_goal = true;
+  auto env = make_env(c);
+  const auto wps = env->waypoints();
+  StepResult r;
+  for (std::size_t k = 0; k < wps.size(); ++k) {
+    env->set_state(placed(*env, 0, wps[k]));
+    r = env->step(hover_action(*env));
+    if (k + 1 < wps.size()) CHECK(r.finished.empty());
+  }
+  REQUIRE(r.finished.size() == 1);
+  const EpisodeSummary& e = r.finished[0];
+  CHECK(e.reason == Termination::kGoalReached);
+  CHECK(r.truncated[0].item<bool>());
+  CHECK(!r.terminated[0].item<bool>());
+  CHECK(e.waypoints_reached == int(wps.size()));
+  CHECK(e.min_clearance >= 0.2);
+  CHECK(e.success);
+  // The same flight with a stricter clearance requirement fails.
+  NavEnvConfig strict = c;
+  strict.success.min_clearance = 5.0;
+  auto env2 = make_env(strict);
+  for (const auto& w : wps) {
+    env2->set_state(placed(*env2, 0, w));
+    r = env2->step(hover_action(*env2));
+  }
+  REQUIRE(r.finished.size() == 1);
+  CHECK(!r.finished[0].success);
+}
+
+TEST_CASE("the same seed gives the same episode; gradients reach the actions", "[sim][env]") {
+  NavEnvConfig c = small_config(4);
+  c.dynamics = QuadConfig{};  // actuator noise on
+  auto a = make_env(c), b = make_env(c);
+  at::manual_seed(3);
+  std::vector<at::Tensor> actions;
+  for (int t = 0; t < 6; ++t) actions.push_back(at::rand({4, 4}) * 0.4 - 0.2);
+  at::Tensor first = actions[0].clone().requires_grad_(true);
+  at::Tensor total = at::zeros({});
+  for (int t = 0; t < 6; ++t) {
+    StepResult ra = a->step(t == 0 ? first : actions[t]), rb = b->step(actions[t]);
+    CHECK(at::equal(ra.next.obs.detach(), rb.next.obs));
+    CHECK(at::equal(ra.reward.detach(), rb.reward));
+    CHECK(at::equal(ra.next.rgb, rb.next.rgb));
+    total = total + ra.reward.sum();
+  }
+  total.backward();
+  REQUIRE(first.grad().defined());
+  CHECK(at::isfinite(first.grad()).all().item<bool>());
+  CHECK(first.grad().abs().sum().item<double>() > 0.0);
+  // detach() cuts the history: a loss after it does not reach earlier actions.
+  a->detach();
+  CHECK(!a->state().p_W.requires_grad());
+}
+
+TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env][config]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "gradnav_test_sim_config";
+  fs::create_directories(dir);
+  const std::string path = (dir / "env.yaml").string();
+  {
+    std::ofstream f(path);
+    f << "scene: my_scene.yaml\nnum_envs: 8\ndtype: float64\nreference: {csv: traj.csv}\n"
+         "dynamics: {mass: 1.2, thrust_range: [0.0, 0.9]}\n"
+         "domain_randomization: {enabled: false}\nrewards: {waypoint: 3.0, fov_deg: 90}\n"
+         "termination: {drone_radius: 0.12}\n";
+  }
+  const NavEnvConfig c = NavEnvConfig::load(path);
+  CHECK(c.num_envs == 8);
+  CHECK(c.float64);
+  CHECK(c.scene == (dir / "my_scene.yaml").string());
+  CHECK(c.reference.source == ReferenceConfig::Source::kCsv);
+  CHECK(c.reference.csv == (dir / "traj.csv").string());
+  CHECK(c.dynamics.mass == 1.2);
+  CHECK(c.dynamics.thrust_range.hi == 0.9);
+  CHECK(!c.domain_randomization.enabled);
+  CHECK(c.rewards.waypoint == 3.0);
+  CHECK(c.rewards.survival == 8.0);
+  CHECK(c.rewards.fov_deg == 90.0);
+  CHECK(c.termination.drone_radius == 0.12);
+
+  auto fails_with = [&](const std::string& yaml, const std::string& needle) {
+    {
+      std::ofstream f(path);
+      f << yaml;
+    }
+    try {
+      NavEnvConfig::load(path);
+      FAIL("accepted: " << yaml);
+    } catch (const Error& e) {
+      INFO(e.what());
+      CHECK(std::string(e.what()).find(needle) != std::string::npos);
+      CHECK(std::string(e.what()).find("env.yaml") != std::string::npos);
+    }
+  };
+  fails_with("num_envs: 8\nrewardz: {}\n", "rewardz");
+  fails_with("rewards: {waypont: 1.0}\n", "rewards.waypont");
+  fails_with("dynamics: {mass: -1}\n", "dynamics.mass");
+  fails_with("dtype: float16\n", "dtype");
+  fails_with("domain_randomization: {mass: [1.5, 1.0]}\n", "domain_randomization.mass");
+  fails_with("dynamics: {thrust_range: [0, 0.3]}\n", "cannot lift");
+  fails_with("reference: {source: csv}\n", "csv");
+  fs::remove_all(dir);
+}
