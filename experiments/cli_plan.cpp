@@ -5,6 +5,7 @@
 
 #include "experiments/commands.h"
 #include "planning/figure.h"
+#include "planning/octomap_export.h"
 #include "planning/planner.h"
 #include "render/error.h"
 #include "render/scene_synth.h"
@@ -38,6 +39,7 @@ void register_plan_commands(CLI::App& app) {
     double margin = PlanOptions{}.margin;
     double resolution = DistanceFieldOptions{}.resolution;
     std::string ply;
+    std::string octomap;
   };
   auto a = std::make_shared<Args>();
   CLI::App* plan = app.add_subcommand("plan", "Plan a reference trajectory (OMPL path + Ceres optimization) through a scene");
@@ -66,6 +68,7 @@ void register_plan_commands(CLI::App& app) {
       ->check(CLI::Range(0.01, 1.0))
       ->capture_default_str();
   plan->add_option("--obstacle-ply", a->ply, "Also export the obstacle points as a PLY point cloud");
+  plan->add_option("--octomap", a->octomap, "Also export the obstacle occupancy as an OctoMap (.bt) at the field resolution");
   plan->callback([a] {
     PlanOptions o;
     o.search.planner = parse_planner_kind(a->planner);
@@ -80,6 +83,7 @@ void register_plan_commands(CLI::App& app) {
     const std::string yaml = resolve_scene(a->scene);
     const PlanningScene scene = load_planning_scene(yaml, o);
     if (!a->ply.empty()) write_obstacle_ply(a->ply, scene.obstacles);
+    if (!a->octomap.empty()) write_obstacle_octomap(a->octomap, scene.obstacles, o.field.resolution);
     const PlanResult r = plan_reference(scene, o);
     write_trajectory_csv(a->out, r.trajectory);
     write_plan_yaml(trajectory_yaml_path(a->out), scene, o, r);

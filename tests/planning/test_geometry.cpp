@@ -9,6 +9,9 @@
 #include "planning/collision_world.h"
 #include "planning/distance_field.h"
 #include "planning/obstacles.h"
+#include "planning/octomap_export.h"
+
+#include <octomap/OcTree.h>
 #include "planning_test_scenes.h"
 #include "render/error.h"
 
@@ -153,5 +156,31 @@ TEST_CASE("obstacle point cloud export writes a readable PLY", "[planning][ply]"
   const auto header_end = in.tellg();
   in.seekg(0, std::ios::end);
   CHECK(std::size_t(in.tellg() - header_end) == count * 15);
+  std::filesystem::remove(path);
+}
+
+TEST_CASE("OctoMap export: occupied inside the obstacles, free elsewhere", "[planning][octomap]") {
+  ObstacleSet set;
+  Ellipsoid ball;
+  ball.radii = {0.5, 0.5, 0.5};
+  Ellipsoid sheet;  // a thin wall surfel, thinner than a voxel
+  sheet.center_W = {2, 0, 0};
+  sheet.radii = {0.01, 0.4, 0.4};
+  set.ellipsoids = {ball, sheet};
+  const std::string path = (std::filesystem::temp_directory_path() / "gradnav_test_obstacles.bt").string();
+  const std::size_t n = write_obstacle_octomap(path, set, 0.1);
+  // The ball holds about 4/3 pi 0.5^3 / 0.1^3 = 524 voxel centres; the sheet adds a layer of about 50.
+  CHECK(n > 450);
+  CHECK(n < 800);
+  octomap::OcTree tree(path);
+  REQUIRE(tree.size() > 0);
+  auto occupied = [&](double x, double y, double z) {
+    const octomap::OcTreeNode* node = tree.search(x, y, z);
+    return node && tree.isNodeOccupied(node);
+  };
+  CHECK(occupied(0.05, 0.05, 0.05));
+  CHECK(occupied(2.0, 0.05, 0.05));
+  CHECK_FALSE(occupied(1.0, 1.0, 1.0));
+  CHECK_THROWS_AS(write_obstacle_octomap(path, set, 0.0), Error);
   std::filesystem::remove(path);
 }
