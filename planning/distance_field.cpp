@@ -64,9 +64,13 @@ DistanceField DistanceField::build(const ObstacleSet& obstacles, const Eigen::Al
             const Eigen::Vector3d q = f.origin_ + h * Eigen::Vector3d(i, j, k);
             const Eigen::Vector3d y = e.R_WE.transpose() * (q - e.center_W);
             if ((y.array().abs() > reach).any()) continue;  // farther than band along an axis
+            // The ellipsoid lies in its box, so the distance to the box is a lower bound: skip the exact
+            // computation when a nearer obstacle is already known (overlapping surfels of a wall).
+            const std::size_t idx = f.index(i, j, k);
+            const double box_lb = (y.array().abs() - e.radii.array()).maxCoeff();
+            if (box_lb >= f.values_[idx]) continue;
             Eigen::Vector3d nearest;
             const double sd = signed_distance(e, q, &nearest);
-            const std::size_t idx = f.index(i, j, k);
             if (sd < f.values_[idx]) {
               f.values_[idx] = float(sd);
               site[idx] = nearest.cast<float>();
