@@ -11,6 +11,7 @@
 #include <malloc.h>
 
 #include <chrono>
+#include <map>
 #include <cstdio>
 #include <string>
 #include <thread>
@@ -116,6 +117,7 @@ int main(int argc, char** argv) {
 
   std::vector<Row> rows;
   int ended = 0;
+  std::map<std::string, int> reasons;
   auto collect = [&](Row& r, const StepTimings& t, double wall, int nsteps) {
     r.steps_per_s = double(n) * nsteps / wall;
     r.ms_per_step = 1e3 * wall / nsteps;
@@ -142,6 +144,7 @@ int main(int argc, char** argv) {
     for (int t = 0; t < steps; ++t) {
       StepResult r = env.step(policy(o.obs));
       ended += int(r.finished.size());
+      for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
       o = r.next;
     }
     Row row{"forward (no autograd)"};
@@ -160,6 +163,7 @@ int main(int argc, char** argv) {
       }
       StepResult r = env.step(policy(o.obs));
       ended += int(r.finished.size());
+      for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
       o = r.next;
     }
     Row row{"forward (autograd)"};
@@ -180,6 +184,8 @@ int main(int argc, char** argv) {
       for (int t = 0; t < horizon; ++t) {
         StepResult r = env.step(policy(o.obs));
         ended += int(r.finished.size());
+        for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
+      for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
         loss = loss - r.reward.sum() / double(n * horizon);
         o = r.next;
       }
@@ -199,5 +205,8 @@ int main(int argc, char** argv) {
   std::printf("\nms columns are per env.step() of all %d envs (backward: per step of the horizon). Episodes that "
               "ended during the runs: %d, %d, %d. |dLoss/dW| = %.3g (finite gradients reached the policy).\n",
               n, rows[0].episodes_ended, rows[1].episodes_ended, rows[2].episodes_ended, grad_norm);
+  std::printf("Episode ends by reason (the benchmark policy is a fixed random one):");
+  for (const auto& [k, v] : reasons) std::printf(" %s %d;", k.c_str(), v);
+  std::printf("\n");
   return 0;
 }

@@ -118,15 +118,19 @@ int ObstacleIndex::nearest_in_cone(const Eigen::Vector3f& p, const Eigen::Vector
   return result.best;
 }
 
+// A query costs about a microsecond: threads only pay off for large batches (waking a team on a busy machine
+// costs milliseconds).
+constexpr std::ptrdiff_t kParallelMinQueries = 4096;
+
 void ObstacleIndex::nearest(const float* p, std::size_t n, float* distance, int* index) const {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (std::ptrdiff_t(n) >= kParallelMinQueries)
   for (std::ptrdiff_t i = 0; i < std::ptrdiff_t(n); ++i)
     index[i] = nearest(Eigen::Vector3f(p[3 * i], p[3 * i + 1], p[3 * i + 2]), &distance[i]);
 }
 
 void ObstacleIndex::nearest_in_cone(const float* p, const float* f, std::size_t n, float cos_half_angle,
                                     float max_distance, float* distance, int* index) const {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (std::ptrdiff_t(n) >= kParallelMinQueries)
   for (std::ptrdiff_t i = 0; i < std::ptrdiff_t(n); ++i)
     index[i] = nearest_in_cone(Eigen::Vector3f(p[3 * i], p[3 * i + 1], p[3 * i + 2]),
                                Eigen::Vector3f(f[3 * i], f[3 * i + 1], f[3 * i + 2]), cos_half_angle, max_distance,

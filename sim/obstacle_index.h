@@ -1,12 +1,13 @@
 // Nearest-obstacle queries for the navigation environment: a KD-tree (nanoflann) over obstacle points, the
-// means of the splat's opaque Gaussians. Two queries, batched over environments and parallel (OpenMP):
+// means of the splat's opaque Gaussians. Two queries, batched over environments (OpenMP-parallel only for
+// thousands of queries):
 //  - nearest: the closest point in any direction (collision termination at the drone radius, clearance for the
 //    success criterion);
 //  - nearest_in_cone: the closest point within `max_distance` whose direction from the query lies within a cone
 //    of half angle acos(cos_half_angle) around `forward` (the obstacle-avoidance reward's FOV distance, paper
 //    Sec. III-C.4: 120 deg cone ahead, threshold 0.5 m). Only points closer than max_distance matter to the
 //    reward, so this is a bounded radius search whose radius shrinks to the best hit so far.
-// Each query is O(log M + hits), not O(M). Units metres, world frame W. Read-only after construction, so
+// Each query is O(log M + hits), not O(M) (about a microsecond for 40k points). Units metres, world frame W. Read-only after construction, so
 // concurrent queries are safe.
 #pragma once
 
