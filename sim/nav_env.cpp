@@ -234,7 +234,12 @@ void NavEnv::render_rows(const std::vector<int64_t>& rows, bool all) {
   for (int64_t i : rows) {
     const float* r = &s[13 * i];
     const Eigen::Quaterniond q = quat_from_wxyz(r[3], r[4], r[5], r[6]);
-    T_WC.push_back(pose_T_WB(Vector3d(r[0], r[1], r[2]), q) * T_BC);
+    const Vector3d p(r[0], r[1], r[2]);
+    // A diverged env (it terminates this step) is rendered from the start pose rather than from NaN.
+    if (!p.allFinite() || !q.coeffs().allFinite() || q.norm() < 1e-6)
+      T_WC.push_back(pose_T_WB(spec_.start_W, quat_from_rpy(0, 0, spec_.start_yaw)) * T_BC);
+    else
+      T_WC.push_back(pose_T_WB(p, q) * T_BC);
   }
   RenderOptions options;
   options.rgb = cfg_.render.rgb;

@@ -13,6 +13,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string resolve_relative(const yaml::Reader& node, const std::string& path) {
+  if (path.empty()) return path;  // "" keeps its meaning (the default)
   const fs::path p(path);
   if (p.is_absolute() || node.file.empty()) return p.lexically_normal().string();
   return (fs::path(node.file).parent_path() / p).lexically_normal().string();

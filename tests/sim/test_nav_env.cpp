@@ -461,3 +461,129 @@ TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env]
   fails_with("reference: {source: csv}\n", "csv");
   fs::remove_all(dir);
 }
+
+TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim][env][config]") {
+  const NavEnvConfig f = NavEnvConfig::load(std::string(GRADNAV_TEST_DATA_DIR) + "/../../sim/nav_env_default.yaml");
+  const NavEnvConfig d;
+  CHECK(f.scene == d.scene);
+  CHECK(f.scene_cache_dir == d.scene_cache_dir);
+  CHECK(f.num_envs == d.num_envs);
+  CHECK(f.episode_length == d.episode_length);
+  CHECK(f.seed == d.seed);
+  CHECK(f.float64 == d.float64);
+  CHECK(f.num_threads == d.num_threads);
+  CHECK(f.render.enabled == d.render.enabled);
+  CHECK(f.render.rgb == d.render.rgb);
+  CHECK(f.render.width == d.render.width);
+  CHECK(f.render.depth_max == d.render.depth_max);
+  CHECK(f.reference.source == d.reference.source);
+  CHECK(f.reference.csv == d.reference.csv);
+  CHECK(f.reference.speed == d.reference.speed);
+  CHECK(f.reference.position_gain == d.reference.position_gain);
+  CHECK(f.start.position_range == d.start.position_range);
+  CHECK(f.start.attitude_range == d.start.attitude_range);
+  CHECK(f.start.velocity_range == d.start.velocity_range);
+  CHECK(f.start.body_rate_range == d.start.body_rate_range);
+  CHECK(f.observation_noise == d.observation_noise);
+  const QuadConfig& a = f.dynamics;
+  const QuadConfig& b = d.dynamics;
+  CHECK(a.mass == b.mass);
+  CHECK(a.max_thrust == b.max_thrust);
+  CHECK(a.inertia == b.inertia);
+  CHECK(a.rate_kp_over_inertia == b.rate_kp_over_inertia);
+  CHECK(a.rate_kd_over_inertia.isApprox(b.rate_kd_over_inertia, 1e-15));
+  CHECK(a.drag_coefficient == b.drag_coefficient);
+  CHECK(a.drag_area == b.drag_area);
+  CHECK(a.air_density == b.air_density);
+  CHECK(a.body_rate_delay == b.body_rate_delay);
+  CHECK(a.thrust_delay == b.thrust_delay);
+  CHECK(a.thrust_noise_std == b.thrust_noise_std);
+  CHECK(a.body_rate_noise_std == b.body_rate_noise_std);
+  CHECK(a.max_body_rate == b.max_body_rate);
+  CHECK(a.thrust_range.lo == b.thrust_range.lo);
+  CHECK(a.thrust_range.hi == b.thrust_range.hi);
+  const DomainRandomizationConfig& x = f.domain_randomization;
+  const DomainRandomizationConfig& y = d.domain_randomization;
+  CHECK(x.enabled == y.enabled);
+  for (auto [u, v] : {std::pair{x.mass, y.mass}, {x.max_thrust, y.max_thrust}, {x.inertia_xy, y.inertia_xy},
+                      {x.inertia_z, y.inertia_z}, {x.thrust_delay, y.thrust_delay},
+                      {x.body_rate_delay, y.body_rate_delay}, {x.drag_coefficient, y.drag_coefficient}}) {
+    CHECK(u.lo == v.lo);
+    CHECK(u.hi == v.hi);
+  }
+  const RewardConfig& r = f.rewards;
+  const RewardConfig& s = d.rewards;
+  CHECK(r.survival == s.survival);
+  CHECK(r.linear_velocity == s.linear_velocity);
+  CHECK(r.pose == s.pose);
+  CHECK(r.height == s.height);
+  CHECK(r.action == s.action);
+  CHECK(r.action_rate == s.action_rate);
+  CHECK(r.smoothness == s.smoothness);
+  CHECK(r.yaw_alignment == s.yaw_alignment);
+  CHECK(r.waypoint == s.waypoint);
+  CHECK(r.obstacle == s.obstacle);
+  CHECK(r.out_of_map == s.out_of_map);
+  CHECK(r.ref_tracking == s.ref_tracking);
+  CHECK(r.obstacle_threshold == s.obstacle_threshold);
+  CHECK(r.fov_deg == s.fov_deg);
+  CHECK(r.has_target_height == s.has_target_height);
+  CHECK(r.velocity_eps == s.velocity_eps);
+  CHECK(f.termination.ceiling == d.termination.ceiling);
+  CHECK(f.termination.floor == d.termination.floor);
+  CHECK(f.termination.max_speed == d.termination.max_speed);
+  CHECK(f.termination.out_of_map == d.termination.out_of_map);
+  CHECK(f.termination.drone_radius == d.termination.drone_radius);
+  CHECK(f.termination.collision == d.termination.collision);
+  CHECK(f.success.waypoint_radius == d.success.waypoint_radius);
+  CHECK(f.success.min_clearance == d.success.min_clearance);
+  CHECK(f.success.end_on_goal == d.success.end_on_goal);
+  CHECK(f.obstacles.min_opacity == d.obstacles.min_opacity);
+  CHECK(f.obstacles.max_scale == d.obstacles.max_scale);
+}
+
+TEST_CASE("the reward's gradient w.r.t. the action matches finite differences (float64)", "[sim][env][gradients]") {
+  NavEnvConfig c = small_config(3);
+  c.float64 = true;
+  c.render.enabled = false;
+  c.observation_noise = 0.0;
+  c.start.velocity_range = 1.0;
+  c.start.body_rate_range = 0.3;
+  // Mid-course, moving, near enough to the end wall for env 2's obstacle term to be active.
+  auto start_state = [&](NavEnv& env) {
+    QuadState s = placed(env, 0, Vector3d(3.0, 0.4, 1.4), 0.2, Vector3d(0.8, -0.2, 0.1));
+    const QuadState s1 = placed(env, 1, Vector3d(8.5, 1.0, 1.1), -0.3, Vector3d(1.2, 0.5, -0.3));
+    const QuadState s2 = placed(env, 2, end_wall_spot(env), 0.0, Vector3d(0.3, 0.0, 0.0));
+    for (const QuadState* t : {&s1, &s2}) {
+      const int i = t == &s1 ? 1 : 2;
+      s.p_W[i] = t->p_W[i];
+      s.v_W[i] = t->v_W[i];
+      s.q_WB[i] = t->q_WB[i];
+    }
+    return s;
+  };
+  at::manual_seed(5);
+  const at::Tensor a0 = at::rand({3, 4}, at::kDouble) * 1.2 - 0.6;
+  auto reward_of = [&](const at::Tensor& a) {
+    auto env = make_env(c);
+    env->set_state(start_state(*env));
+    return env->step(a).reward;
+  };
+  const at::Tensor a = a0.clone().requires_grad_(true);
+  const at::Tensor r = reward_of(a);
+  const double h = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    const at::Tensor g = torch::autograd::grad({r[i]}, {a}, {}, /*retain_graph=*/true)[0];
+    for (int j = 0; j < 4; ++j) {
+      at::Tensor ap = a0.clone(), am = a0.clone();
+      ap[i][j] += h;
+      am[i][j] -= h;
+      const double fd = (reward_of(ap)[i].item<double>() - reward_of(am)[i].item<double>()) / (2 * h);
+      INFO("env " << i << " action " << j);
+      CHECK(g[i][j].item<double>() == Approx(fd).epsilon(1e-5).margin(1e-7));
+      // Other envs' actions do not affect this env's reward.
+      for (int k = 0; k < 3; ++k)
+        if (k != i) CHECK(g[k][j].item<double>() == 0.0);
+    }
+  }
+}
