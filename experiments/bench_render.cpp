@@ -1,6 +1,7 @@
 // Rendering benchmark: frames per second for a batch of 128 first-person cameras along a scene's route, at
 // 64x36 and 256x144, and time versus scene size. Prints Markdown tables with medians; not a test.
-//   bench_render [--scene long_traj_mid] [--repeats 15] [--threads 0] [--sizes 10000,100000,1000000]
+//   bench_render [--scene long_traj_mid] [--repeats 15] [--threads 0] [--batch 128] [--sizes 10000,100000,1000000]
+//                [--resolutions 64x36,256x144]
 #include <omp.h>
 
 #include <algorithm>
@@ -75,6 +76,7 @@ int main(int argc, char** argv) {
   std::string scene = "long_traj_mid";
   int repeats = 15, threads = 0, batch = 128;
   std::vector<int> sizes = {10000, 100000, 1000000};
+  std::vector<std::pair<int, int>> resolutions = {{64, 36}, {256, 144}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--scene") scene = v;
@@ -85,6 +87,13 @@ int main(int argc, char** argv) {
       sizes.clear();
       std::stringstream ss(v);
       for (std::string tok; std::getline(ss, tok, ',');) sizes.push_back(std::stoi(tok));
+    } else if (k == "--resolutions") {  // e.g. 64x36,256x144
+      resolutions.clear();
+      std::stringstream ss(v);
+      for (std::string tok; std::getline(ss, tok, ',');) {
+        const auto x = tok.find('x');
+        resolutions.emplace_back(std::stoi(tok.substr(0, x)), std::stoi(tok.substr(x + 1)));
+      }
     } else {
       std::fprintf(stderr, "bench_render: unknown option %s\n", k.c_str());
       return 2;
@@ -98,7 +107,7 @@ int main(int argc, char** argv) {
   std::printf("## bench_render: %s (%zu Gaussians), %d cameras, %d threads, median of %d\n\n", spec.name.c_str(),
               cloud.size(), batch, used_threads, repeats);
   std::printf("| resolution | ms per batch (wall) | frames/s | CPU ms per batch (all threads) |\n|---|---:|---:|---:|\n");
-  for (const auto& wh : {std::pair<int, int>{64, 36}, {256, 144}}) {
+  for (const auto& wh : resolutions) {
     const PinholeCamera cam = PinholeCamera::paper_drone(wh.first, wh.second);
     const Timing t = time_batches(renderer, cam, poses, repeats, threads);
     std::printf("| %dx%d | %.1f | %.0f | %.1f |\n", wh.first, wh.second, t.wall_ms, batch / t.wall_ms * 1000.0,

@@ -40,24 +40,6 @@ std::uint64_t spread3(std::uint64_t v) {
   return v;
 }
 
-// exp(x) for x <= 0, branch-free so loops over it vectorize: 2^(x log2 e) split into integer and fraction,
-// a degree-6 polynomial for 2^f (relative error < 1e-5), the exponent assembled in the float's bits.
-// Returns 0 below -87 (where expf underflows anyway).
-inline float fast_exp(float x) {
-  x = std::max(x, -87.0f);
-  const float t = x * 1.44269504088896341f;
-  const float fi = std::floor(t);
-  const float f = t - fi;
-  float p = 1.535336188319500e-4f;
-  p = p * f + 1.339887440266574e-3f;
-  p = p * f + 9.618437357674640e-3f;
-  p = p * f + 5.550332471162809e-2f;
-  p = p * f + 2.402264791363012e-1f;
-  p = p * f + 6.931472028550421e-1f;
-  p = p * f + 1.0f;
-  return __builtin_bit_cast(float, __builtin_bit_cast(std::int32_t, p) + (std::int32_t(fi) << 23));
-}
-
 // One Gaussian after projection into a camera.
 struct Splat2D {
   float u, v;           // centre, continuous pixel coordinates
@@ -75,14 +57,18 @@ struct Lanes {
   typedef float f __attribute__((vector_size(4 * N)));
   typedef std::int32_t i __attribute__((vector_size(4 * N)));
 };
-static_assert(kTile == 16, "the compositing kernel works on 16-pixel tile rows");
+static_assert(kTile % 8 == 0, "tiles are composited in half rows of 8 pixels");
 
-// fast_exp on N lanes (floor done by truncation and a correction, valid for any sign).
+// exp(x) on N lanes, branch-free: 2^(x log2 e) split into integer and fraction, a degree-6 polynomial for
+// 2^f (relative error < 1e-5), the exponent assembled in the float's bits (floor by truncation and a
+// correction, valid for any sign). Inputs are clamped at -30: exp(-30) * opacity is far below the 1/255
+// cut, so results are unchanged, and no lane ever produces a denormal (denormal arithmetic in masked-off
+// lanes cost ~8x the whole kernel).
 template <int N>
 inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
   using vf = typename Lanes<N>::f;
   using vi = typename Lanes<N>::i;
-  x = x < -87.0f ? vf{} - 87.0f : x;
+  x = x < -30.0f ? vf{} - 30.0f : x;
   const vf t = x * 1.44269504088896341f;
   vi i = __builtin_convertvector(t, vi);
   i += (__builtin_convertvector(i, vf) > t);  // comparisons give -1 where true: truncation rounded up
@@ -112,45 +98,52 @@ inline void store_lanes(float* p, const V& v) {
   std::memcpy(p, &v, sizeof v);
 }
 
-// Composites splat g into N consecutive pixels of one tile row, starting at lane `first` of the row (pixel
-// centres xs, row terms qy = -cc dy^2 / 2 and by = cb dy), for the pixels x in [gx0, gx1) of the row, with
-// the 3DGS rules, all lanes at once. Returns how many pixels stopped (their transmittance would have dropped
-// below 1e-4; they keep -T). N = 8 serves splats at most 8 pixels wide: on AVX-512 machines two 8-lane
-// operations issue per cycle against one 16-lane one, so narrow splats cost half.
-template <int N>
-inline int composite_lanes(float* Tr, float* Rr, float* Gr, float* Br, float* Dr, const float* xs, int first,
-                           const Splat2D& g, float qy, float by, int gx0, int gx1) {
-  using vf = typename Lanes<N>::f;
-  using vi = typename Lanes<N>::i;
-  vi lane;
-  for (int k = 0; k < N; ++k) lane[k] = first + k;
-  Tr += first, Rr += first, Gr += first, Br += first, Dr += first;
-  const vf T = load_lanes<vf>(Tr);
-  const vf dx = load_lanes<vf>(xs + first) - g.u;
-  const vf power = qy - 0.5f * g.ca * dx * dx - by * dx;
-  vf a = g.opacity * fast_exp_lanes<N>(power);
-  a = a < kAlphaMax ? a : vf{} + kAlphaMax;
-  const vi valid = (lane >= gx0) & (lane < gx1) & (power <= 0.0f) & (a >= kAlphaMin) & (T > 0.0f);
-  const vf test_T = T * (1.0f - a);
-  const vi stop = valid & (test_T < kTransmittanceMin);
-  const vi add = valid & ~stop;
-  const vf w = add ? a * T : vf{};
-  store_lanes(Rr, load_lanes<vf>(Rr) + g.r * w);
-  store_lanes(Gr, load_lanes<vf>(Gr) + g.g * w);
-  store_lanes(Br, load_lanes<vf>(Br) + g.b * w);
-  store_lanes(Dr, load_lanes<vf>(Dr) + g.depth * w);
-  store_lanes(Tr, stop ? -T : (add ? test_T : T));
-  int stopped = 0;
-  for (int k = 0; k < N; ++k) stopped -= stop[k];
-  return stopped;
+// Composites the splats items[0..n) (depth order) into 8 consecutive pixels of one row, whose first pixel
+// centre is (x_first, y_centre), with the 3DGS rules; the transmittance and the sums stay in registers.
+// Outputs the final transmittance T and the weighted sums of r, g, b and depth per pixel.
+inline void composite_half_row(const Splat2D* splats, const std::uint32_t* items, std::uint32_t n, float x_first,
+                        float y_centre, float* T_out, float* R_out, float* G_out, float* B_out, float* D_out) {
+  using vf = Lanes<8>::f;
+  using vi = Lanes<8>::i;
+  const vf xs = x_first + vf{0, 1, 2, 3, 4, 5, 6, 7};
+  vf T = vf{} + 1.0f, R{}, G{}, B{}, D{};
+  vi done{};  // -1 where the pixel stopped
+  for (std::uint32_t k = 0; k < n; ++k) {
+    const Splat2D& g = splats[items[k]];
+    const float dy = y_centre - g.v;
+    const vf dx = xs - g.u;
+    const vf power = (-0.5f * g.cc * dy * dy) - (0.5f * g.ca) * dx * dx - (g.cb * dy) * dx;
+    vf a = g.opacity * fast_exp_lanes<8>(power);
+    a = a < kAlphaMax ? a : vf{} + kAlphaMax;
+    const vi valid = ~done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
+    const vf test_T = T * (1.0f - a);
+    const vi stop = valid & (test_T < kTransmittanceMin);
+    const vi add = valid & ~stop;
+    const vf w = add ? a * T : vf{};
+    R += g.r * w;
+    G += g.g * w;
+    B += g.b * w;
+    D += g.depth * w;
+    T = add ? test_T : T;
+    done |= stop;
+    if ((k & 7) == 7) {  // every 8 splats: stop when all 8 pixels have
+      int all = -1;
+      for (int l = 0; l < 8; ++l) all &= done[l];
+      if (all) break;
+    }
+  }
+  store_lanes(T_out, T);
+  store_lanes(R_out, R);
+  store_lanes(G_out, G);
+  store_lanes(B_out, B);
+  store_lanes(D_out, D);
 }
 
 // Per-thread scratch, reused across cameras.
 struct Scratch {
-  std::vector<Splat2D> splats;
+  std::vector<Splat2D> splats, sorted;
   std::vector<std::uint32_t> keys, order, tmp_keys, tmp_order;
-  std::vector<std::uint32_t> tile_count, tile_offset, tile_items;
-  std::vector<float> acc_T;  // per-pixel transmittance of the current tile
+  std::vector<std::uint32_t> tile_count, tile_offset, tile_items, half_items;
 };
 
 }  // namespace
@@ -445,11 +438,15 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     s.order.swap(s.tmp_order);
   }
 
+  // The splats themselves in depth order, so everything after walks them front to back in memory order.
+  s.sorted.resize(m);
+  for (std::size_t k = 0; k < m; ++k) s.sorted[k] = s.splats[s.order[k]];
+
   // 3. Tile binning: walking the splats in depth order fills each tile's list already sorted front to back.
   const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile, num_tiles = tiles_x * tiles_y;
   s.tile_count.assign(num_tiles + 1, 0);
   for (std::size_t i = 0; i < m; ++i) {
-    const Splat2D& g = s.splats[i];
+    const Splat2D& g = s.sorted[i];
     for (int ty = g.y0 / kTile; ty <= (g.y1 - 1) / kTile; ++ty)
       for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx) ++s.tile_count[ty * tiles_x + tx + 1];
   }
@@ -458,70 +455,53 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   for (int t = 0; t < num_tiles; ++t) s.tile_offset[t + 1] = s.tile_offset[t] + s.tile_count[t + 1];
   s.tile_items.resize(s.tile_offset[num_tiles]);
   for (int t = 0; t < num_tiles; ++t) s.tile_count[t] = s.tile_offset[t];
-  for (std::size_t k = 0; k < m; ++k) {
-    const std::uint32_t i = s.order[k];
-    const Splat2D& g = s.splats[i];
+  for (std::size_t i = 0; i < m; ++i) {
+    const Splat2D& g = s.sorted[i];
     for (int ty = g.y0 / kTile; ty <= (g.y1 - 1) / kTile; ++ty)
-      for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx) s.tile_items[s.tile_count[ty * tiles_x + tx]++] = i;
+      for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx)
+        s.tile_items[s.tile_count[ty * tiles_x + tx]++] = std::uint32_t(i);
   }
 
-  // 4. Front-to-back compositing, tile by tile. Splat-major within a tile: each splat updates the tile rows of
-  // its rectangle, 16 pixels at a time in a branch-free loop the compiler vectorizes. Every pixel still sees
-  // the splats in depth order with the 3DGS rules, so this equals the per-pixel loop. A pixel that stopped
-  // (transmittance would fall below 1e-4) keeps -T as a marker.
+  // 4. Front-to-back compositing, tile by tile. Each tile's depth-ordered list is split into one list per
+  // half row (8 pixels), and each half row is composited with its transmittance and sums in registers: every
+  // pixel sees its splats in depth order under the 3DGS rules, exactly the per-pixel loop, 8 pixels at a time.
   const Eigen::Vector3f bg = opt.background;
-  constexpr int kTilePixels = kTile * kTile;
-  alignas(64) float T[kTilePixels], accR[kTilePixels], accG[kTilePixels], accB[kTilePixels], accD[kTilePixels];
-  alignas(64) float xs[kTile];
+  constexpr int kHalves = 2 * kTile;  // half rows per tile
   for (int ty = 0; ty < tiles_y; ++ty) {
     for (int tx = 0; tx < tiles_x; ++tx) {
       const int px0 = tx * kTile, py0 = ty * kTile;
       const int pw = std::min(kTile, W - px0), ph = std::min(kTile, H - py0);
-      for (int k = 0; k < kTilePixels; ++k) {
-        // Pixels outside the image (partial tiles) start stopped, so they never count as live.
-        const bool inside = (k % kTile) < pw && (k / kTile) < ph;
-        T[k] = inside ? 1.0f : -1.0f;
-        accR[k] = accG[k] = accB[k] = accD[k] = 0.0f;
-      }
-      for (int x = 0; x < kTile; ++x) xs[x] = float(px0 + x) + 0.5f;
-      int row_live[kTile];
-      for (int y = 0; y < kTile; ++y) row_live[y] = y < ph ? pw : 0;
-      int live = pw * ph;
       const int tile = ty * tiles_x + tx;
-      for (std::uint32_t it = s.tile_offset[tile]; it < s.tile_offset[tile + 1] && live > 0; ++it) {
-        const Splat2D& g = s.splats[s.tile_items[it]];
-        const int gx0 = std::max<int>(g.x0, px0) - px0, gx1 = std::min<int>(g.x1, px0 + pw) - px0;
-        const int gy0 = std::max<int>(g.y0, py0), gy1 = std::min<int>(g.y1, py0 + ph);
-        const float cb = g.cb, cc = g.cc;
-        for (int y = gy0; y < gy1; ++y) {
-          const int ry = y - py0;
-          if (row_live[ry] == 0) continue;
-          const float dy = float(y) + 0.5f - g.v;
-          const float qy = -0.5f * cc * dy * dy;
-          const float by = cb * dy;
-          float* const Tr = T + ry * kTile;
-          float *const Rr = accR + ry * kTile, *const Gr = accG + ry * kTile, *const Br = accB + ry * kTile;
-          float* const Dr = accD + ry * kTile;
-          const int first8 = std::min(gx0, kTile - 8);
-          const int stopped = gx1 - first8 <= 8
-                                  ? composite_lanes<8>(Tr, Rr, Gr, Br, Dr, xs, first8, g, qy, by, gx0, gx1)
-                                  : composite_lanes<16>(Tr, Rr, Gr, Br, Dr, xs, 0, g, qy, by, gx0, gx1);
-          row_live[ry] -= stopped;
-          live -= stopped;
-        }
+      const std::uint32_t i0 = s.tile_offset[tile], i1 = s.tile_offset[tile + 1];
+      // Half-row lists, filled in one pass into fixed-capacity buckets (a tile's list length bounds each);
+      // walking the tile's list in order keeps every bucket in depth order.
+      const std::uint32_t cap = i1 - i0;
+      s.half_items.resize(std::size_t(kHalves) * cap);
+      std::uint32_t* const buckets = s.half_items.data();
+      std::uint32_t hr_count[kHalves] = {0};
+      for (std::uint32_t it = i0; it < i1; ++it) {
+        const std::uint32_t idx = s.tile_items[it];
+        const Splat2D& g = s.sorted[idx];
+        const int h0 = (std::max<int>(g.x0, px0) - px0) / 8, h1 = (std::min<int>(g.x1, px0 + pw) - 1 - px0) / 8;
+        const int y0 = std::max<int>(g.y0, py0) - py0, y1 = std::min<int>(g.y1, py0 + ph) - py0;
+        for (int y = y0; y < y1; ++y)
+          for (int h = 2 * y + h0; h <= 2 * y + h1; ++h) buckets[std::size_t(h) * cap + hr_count[h]++] = idx;
       }
-      for (int y = 0; y < ph; ++y) {
-        for (int x = 0; x < pw; ++x) {
-          const int k = y * kTile + x;
-          const float Tf = std::abs(T[k]);
-          const std::size_t p = std::size_t(py0 + y) * W + (px0 + x);
+      for (int hr = 0; hr < kHalves; ++hr) {
+        const int ry = hr / 2, hx0 = 8 * (hr % 2);
+        if (ry >= ph || hx0 >= pw) continue;
+        float Tf[8], R[8], G[8], B[8], D[8];
+        composite_half_row(s.sorted.data(), buckets + std::size_t(hr) * cap, hr_count[hr],
+                           float(px0 + hx0) + 0.5f, float(py0 + ry) + 0.5f, Tf, R, G, B, D);
+        for (int x = 0; x < std::min(8, pw - hx0); ++x) {
+          const std::size_t p = std::size_t(py0 + ry) * W + (px0 + hx0 + x);
           if (rgb) {
-            rgb[3 * p + 0] = accR[k] + Tf * bg.x();
-            rgb[3 * p + 1] = accG[k] + Tf * bg.y();
-            rgb[3 * p + 2] = accB[k] + Tf * bg.z();
+            rgb[3 * p + 0] = R[x] + Tf[x] * bg.x();
+            rgb[3 * p + 1] = G[x] + Tf[x] * bg.y();
+            rgb[3 * p + 2] = B[x] + Tf[x] * bg.z();
           }
-          const float acc = 1.0f - Tf;
-          if (depth) depth[p] = acc > 0.0f ? accD[k] / acc : 0.0f;
+          const float acc = 1.0f - Tf[x];
+          if (depth) depth[p] = acc > 0.0f ? D[x] / acc : 0.0f;
           if (alpha) alpha[p] = acc;
         }
       }
