@@ -7,8 +7,10 @@
 //                              backward of the summed reward to the policy parameters (SHAC's actor loss)
 // Prints Markdown tables; not a test.
 //   bench_sim [--scene long_traj_mid] [--envs 128] [--steps 64] [--horizon 32] [--horizons 2] [--threads 0]
-//             [--width 64 --height 36] [--reference plan|route]
+//             [--width 64 --height 36] [--reference plan|route] [--policy tracking|random]
+//             [--spread 1|0]   (spread the envs along the course, or all at the start)
 #include <malloc.h>
+#include <time.h>
 
 #include <chrono>
 #include <map>
@@ -20,44 +22,63 @@
 #include <ATen/Parallel.h>
 
 #include "sim/nav_env.h"
+#include "sim/tracking_controller.h"
 
 using namespace gradnav;
 using namespace gradnav::sim;
 
 namespace {
 
+double cpu_s() {  // process CPU time, all threads: robust to a busy machine
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
 double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// A fixed small policy a = tanh(hover + 0.3 tanh(o W)), differentiable in W: enough to exercise the graph.
-struct TinyPolicy {
+// The benchmark's policy: the scripted reference-tracking controller (so the drones fly the course and see
+// what a trained policy sees), plus a small differentiable residual 0.1 tanh(o W), so that the backward pass
+// reaches parameters through every step like SHAC's actor loss. `--policy random` replaces the controller by
+// hover plus a larger random residual (drones wander and crash).
+struct BenchPolicy {
   at::Tensor W;
-  at::Tensor hover_action;
-  at::Tensor operator()(const at::Tensor& obs) const {
+  bool tracking = true;
+  double residual = 0.1;
+  at::Tensor operator()(NavEnv& env, const at::Tensor& obs) const {
     const at::Tensor o = (obs - obs.mean(0, true)) / (obs.std(0, true, true) + 1e-3);
-    return (hover_action + 0.3 * at::tanh(at::matmul(o, W))).clamp(-1.0, 1.0);
+    at::Tensor base;
+    if (tracking) {
+      base = tracking_action(env);
+    } else {
+      const at::Tensor c = env.params().hover_thrust();
+      base = env.dynamics().action_from_command(at::cat({at::zeros({env.num_envs(), 3}, c.options()), c}, 1));
+    }
+    return (base.to(obs.scalar_type()) + residual * at::tanh(at::matmul(o, W))).clamp(-1.0, 1.0);
   }
 };
 
 struct Row {
   std::string mode;
-  double steps_per_s = 0, ms_per_step = 0, dyn = 0, render = 0, collision = 0, other = 0, backward = 0;
+  double steps_per_s = 0, ms_per_step = 0, cpu_ms_per_step = 0, dyn = 0, render = 0, collision = 0, other = 0, backward = 0;
   int episodes_ended = 0;
 };
 
 void print_rows(const std::vector<Row>& rows, int envs) {
-  std::printf("| mode | env-steps/s | ms per step (%d envs) | dynamics | rendering | collision/obstacle | other | backward |\n",
+  std::printf("| mode | env-steps/s | ms per step (%d envs) | CPU ms per step | dynamics | rendering | collision/obstacle "
+              "| other | backward |\n",
               envs);
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Row& r : rows) {
     const double total = r.dyn + r.render + r.collision + r.other + r.backward;
     auto pct = [&](double x) { return total > 0 ? 100.0 * x / total : 0.0; };
     char back[64];
     if (r.backward > 0) std::snprintf(back, sizeof back, "%.1f ms (%.0f%%)", r.backward, pct(r.backward));
     else std::snprintf(back, sizeof back, "-");
-    std::printf("| %s | %.0f | %.1f | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %s |\n",
-                r.mode.c_str(), r.steps_per_s, r.ms_per_step, r.dyn, pct(r.dyn), r.render, pct(r.render), r.collision,
+    std::printf("| %s | %.0f | %.1f | %.1f | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %.1f ms (%.0f%%) | %s |\n",
+                r.mode.c_str(), r.steps_per_s, r.ms_per_step, r.cpu_ms_per_step, r.dyn, pct(r.dyn), r.render, pct(r.render), r.collision,
                 pct(r.collision), r.other, pct(r.other), back);
   }
 }
@@ -70,7 +91,8 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
   NavEnvConfig cfg;
   int steps = 64, horizon = 32, horizons = 2;
-  std::string reference = "plan";
+  std::string reference = "plan", policy_name = "tracking";
+  bool spread_starts = true;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--scene") cfg.scene = v;
@@ -82,6 +104,8 @@ int main(int argc, char** argv) {
     else if (k == "--width") cfg.render.width = std::stoi(v);
     else if (k == "--height") cfg.render.height = std::stoi(v);
     else if (k == "--reference") reference = v;
+    else if (k == "--policy") policy_name = v;
+    else if (k == "--spread") spread_starts = std::stoi(v) != 0;
     else {
       std::fprintf(stderr, "bench_sim: unknown option %s\n", k.c_str());
       return 2;
@@ -90,6 +114,10 @@ int main(int argc, char** argv) {
   if (reference == "route") cfg.reference.source = ReferenceConfig::Source::kRoute;
   else if (reference != "plan") {
     std::fprintf(stderr, "bench_sim: --reference must be plan or route\n");
+    return 2;
+  }
+  if (policy_name != "tracking" && policy_name != "random") {
+    std::fprintf(stderr, "bench_sim: --policy must be tracking or random\n");
     return 2;
   }
   if ((cfg.render.width == 0) != (cfg.render.height == 0)) {
@@ -102,13 +130,10 @@ int main(int argc, char** argv) {
   const double build_s = now_s() - t_build;
   const int n = env.num_envs();
   at::manual_seed(0);
-  TinyPolicy policy;
+  BenchPolicy policy;
   policy.W = (at::randn({kObsDim, kActionDim}) * 0.1).requires_grad_(true);
-  {
-    const double c = cfg.dynamics.hover_thrust();
-    const double lo = cfg.dynamics.thrust_range.lo, hi = cfg.dynamics.thrust_range.hi;
-    policy.hover_action = at::tensor({0.0f, 0.0f, 0.0f, float(2.0 * (c - lo) / (hi - lo) - 1.0)});
-  }
+  policy.tracking = policy_name == "tracking";
+  policy.residual = policy.tracking ? 0.1 : 0.3;
   std::printf("## bench_sim: %s, %d envs, camera %dx%d, %d threads (LibTorch %d), %zu obstacle points\n\n",
               env.scene().name.c_str(), n, env.camera().width, env.camera().height,
               cfg.num_threads > 0 ? cfg.num_threads : int(std::thread::hardware_concurrency()), at::get_num_threads(),
@@ -118,7 +143,9 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   int ended = 0;
   std::map<std::string, int> reasons;
+  double cpu0 = 0.0;
   auto collect = [&](Row& r, const StepTimings& t, double wall, int nsteps) {
+    r.cpu_ms_per_step = 1e3 * (cpu_s() - cpu0) / nsteps;
     r.steps_per_s = double(n) * nsteps / wall;
     r.ms_per_step = 1e3 * wall / nsteps;
     r.dyn = 1e3 * t.dynamics_s / nsteps;
@@ -128,21 +155,46 @@ int main(int argc, char** argv) {
     r.episodes_ended = ended;
   };
 
+  // Like a training batch some way into training, the envs are spread along the course: env i starts on the
+  // reference trajectory at fraction i / N of its duration, with the reference velocity (a fresh reset puts
+  // every drone at the start, whose view down the whole room is the most expensive to render).
+  auto spread = [&]() -> Observation {
+    env.reset();
+    if (!spread_starts) return env.observation();
+    QuadState s = env.state().detached();
+    const auto& ref = env.reference().samples;
+    std::vector<double> p(3 * n), v(3 * n);
+    for (int i = 0; i < n; ++i) {
+      const auto& r = ref[std::size_t(double(i) / n * (ref.size() - 1))];
+      for (int a = 0; a < 3; ++a) {
+        p[3 * i + a] = r.p_W[a];
+        v[3 * i + a] = r.v_W[a];
+      }
+    }
+    const auto dt = s.p_W.scalar_type();
+    s.p_W = at::from_blob(p.data(), {n, 3}, at::kDouble).to(dt).clone();
+    s.v_W = at::from_blob(v.data(), {n, 3}, at::kDouble).to(dt).clone();
+    s.q_WB = at::tensor({1.0, 0.0, 0.0, 0.0}, at::kDouble).to(dt).repeat({n, 1});
+    s.omega_B = at::zeros_like(s.omega_B);
+    return env.set_state(s);
+  };
+
   // Warm-up (allocations, page faults, thread pools).
   {
     at::NoGradGuard ng;
     Observation o = env.reset();
-    for (int t = 0; t < 4; ++t) o = env.step(policy(o.obs)).next;
+    for (int t = 0; t < 4; ++t) o = env.step(policy(env, o.obs)).next;
   }
 
   {  // forward, no autograd
     at::NoGradGuard ng;
-    Observation o = env.reset();
+    Observation o = spread();
     env.reset_timings();
     ended = 0;
     const double t0 = now_s();
+    cpu0 = cpu_s();
     for (int t = 0; t < steps; ++t) {
-      StepResult r = env.step(policy(o.obs));
+      StepResult r = env.step(policy(env, o.obs));
       ended += int(r.finished.size());
       for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
       o = r.next;
@@ -152,16 +204,17 @@ int main(int argc, char** argv) {
     rows.push_back(row);
   }
   {  // forward with autograd recording, detached every horizon
-    Observation o = env.reset();
+    Observation o = spread();
     env.reset_timings();
     ended = 0;
     const double t0 = now_s();
+    cpu0 = cpu_s();
     for (int t = 0; t < steps; ++t) {
       if (t % horizon == 0) {
         env.detach();
         o = env.observation();
       }
-      StepResult r = env.step(policy(o.obs));
+      StepResult r = env.step(policy(env, o.obs));
       ended += int(r.finished.size());
       for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
       o = r.next;
@@ -172,17 +225,18 @@ int main(int argc, char** argv) {
   }
   double grad_norm = 0.0;
   {  // forward + backward through a horizon
-    Observation o = env.reset();
+    Observation o = spread();
     env.reset_timings();
     ended = 0;
     double backward_s = 0.0;
     const double t0 = now_s();
+    cpu0 = cpu_s();
     for (int h = 0; h < horizons; ++h) {
       env.detach();
       o = env.observation();
       at::Tensor loss = at::zeros({}, at::kFloat);
       for (int t = 0; t < horizon; ++t) {
-        StepResult r = env.step(policy(o.obs));
+        StepResult r = env.step(policy(env, o.obs));
         ended += int(r.finished.size());
         for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
       for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
@@ -205,7 +259,8 @@ int main(int argc, char** argv) {
   std::printf("\nms columns are per env.step() of all %d envs (backward: per step of the horizon). Episodes that "
               "ended during the runs: %d, %d, %d. |dLoss/dW| = %.3g (finite gradients reached the policy).\n",
               n, rows[0].episodes_ended, rows[1].episodes_ended, rows[2].episodes_ended, grad_norm);
-  std::printf("Episode ends by reason (the benchmark policy is a fixed random one):");
+  std::printf("Policy: %s. Episode ends by reason:", policy.tracking ? "reference tracking + 0.1 random residual"
+                                                                      : "hover + 0.3 random residual");
   for (const auto& [k, v] : reasons) std::printf(" %s %d;", k.c_str(), v);
   std::printf("\n");
   return 0;

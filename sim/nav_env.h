@@ -145,6 +145,7 @@ class NavEnv {
   QuadDynamics& dynamics() { return dynamics_; }
   std::vector<int> episode_steps() const { return episode_step_; }
   std::vector<int> waypoints_reached() const { return wp_reached_; }
+  std::vector<std::size_t> reference_index() const { return ref_idx_; }  // nearest reference sample per env
   std::vector<float> clearance() const { return clearance_; }  // nearest obstacle point, any direction (m)
   std::vector<float> fov_obstacle_distance() const { return cone_dist_; }  // kNone where none within threshold
 

@@ -11,6 +11,7 @@
 #include "render/error.h"
 #include "render/scene_synth.h"
 #include "sim/nav_env.h"
+#include "sim/tracking_controller.h"
 
 using namespace gradnav;
 using namespace gradnav::sim;
@@ -586,4 +587,30 @@ TEST_CASE("the reward's gradient w.r.t. the action matches finite differences (f
         if (k != i) CHECK(g[k][j].item<double>() == 0.0);
     }
   }
+}
+
+TEST_CASE("a reference-tracking controller flies long_traj_mid to success within the action limits", "[sim][env]") {
+  NavEnvConfig c = small_config(6);
+  c.render.enabled = false;
+  c.reference.source = ReferenceConfig::Source::kPlan;  // planning/ in-process, as by default
+  c.dynamics = QuadConfig{};                            // actuator noise on; dynamics randomized (paper eval)
+  c.success.end_on_goal = true;
+  c.episode_length = 400;
+  auto env = make_env(c);
+  std::vector<EpisodeSummary> done;
+  for (int t = 0; t < c.episode_length && int(done.size()) < c.num_envs; ++t) {
+    StepResult r = env->step(tracking_action(*env));
+    for (const auto& e : r.finished)
+      if (std::none_of(done.begin(), done.end(), [&](const EpisodeSummary& d) { return d.env == e.env; }))
+        done.push_back(e);
+  }
+  int successes = 0;
+  for (const auto& e : done) {
+    INFO("env " << e.env << ": " << termination_name(e.reason) << " after " << e.length << " steps, "
+                << e.waypoints_reached << "/" << e.num_waypoints << " waypoints, clearance " << e.min_clearance);
+    CHECK(e.reason == Termination::kGoalReached);
+    successes += e.success;
+  }
+  CHECK(int(done.size()) == c.num_envs);
+  CHECK(successes == c.num_envs);
 }
