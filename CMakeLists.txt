@@ -51,3 +51,8 @@ add_subdirectory(experiments)
 if(GRADNAV_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+# libFuzzer targets for the file readers (clang only; scripts/fuzz.sh, docs/reliability.md).
+option(GRADNAV_FUZZ "Build the libFuzzer targets in fuzz/ (needs CXX=clang++)" OFF)
+if(GRADNAV_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -40,7 +40,11 @@ Reader Reader::child(const std::string& key) const {
 void Reader::check_keys(std::initializer_list<const char*> allowed) const {
   if (!node.IsMap()) fail("expected a mapping");
   for (const auto& kv : node) {
-    const std::string k = kv.first.as<std::string>();
+    // A list or mapping as a key ("{[1, 2]: 3}", "? [a]") has no name to check; as<std::string> would throw
+    // yaml-cpp's own exception instead of a gradnav::Error.
+    if (!kv.first.IsScalar())
+      fail(std::string("expected key names, got ") + (kv.first.IsNull() ? "an empty key" : "a list or mapping as a key"));
+    const std::string k = kv.first.Scalar();
     bool ok = false;
     for (const char* a : allowed) ok = ok || k == a;
     if (!ok) {

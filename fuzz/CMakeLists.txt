@@ -1,0 +1,32 @@
+# libFuzzer targets for the file readers (docs/reliability.md; scripts/fuzz.sh builds and runs them).
+# Needs clang: configure with CXX=clang++ -DGRADNAV_FUZZ=ON. The readers' sources are compiled here, with
+# coverage instrumentation and ASan+UBSan, rather than linking the module libraries: a fuzz build then compiles
+# six files instead of the rasterizer, OMPL/Ceres code and LibTorch.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "GRADNAV_FUZZ=ON needs clang for libFuzzer (configure with CXX=clang++)")
+endif()
+
+set(GRADNAV_FUZZ_SANITIZERS address,undefined)
+set(_fuzz_compile -fsanitize=fuzzer-no-link,${GRADNAV_FUZZ_SANITIZERS} -fno-sanitize-recover=undefined
+                  -fno-omit-frame-pointer -g -O1)
+set(_fuzz_link -fsanitize=fuzzer,${GRADNAV_FUZZ_SANITIZERS})
+
+set(_root ${CMAKE_SOURCE_DIR})
+add_library(gradnav_fuzz_readers STATIC
+  ${_root}/render/splat_io.cpp ${_root}/render/gaussian_cloud.cpp ${_root}/render/camera.cpp
+  ${_root}/render/scene.cpp ${_root}/render/yaml_util.cpp
+  ${_root}/planning/trajectory.cpp
+  ${_root}/sim/quad_config.cpp ${_root}/sim/nav_env_config.cpp)
+target_compile_options(gradnav_fuzz_readers PRIVATE ${_fuzz_compile})
+# OpenMP stays off: a serial reader is faster per input and deterministic; the pragmas only parallelize loops.
+target_compile_options(gradnav_fuzz_readers PRIVATE -Wno-unknown-pragmas)
+target_link_libraries(gradnav_fuzz_readers PUBLIC Eigen3::Eigen yaml-cpp)
+
+set(GRADNAV_FUZZ_TARGETS fuzz_ply fuzz_splat fuzz_scene_yaml fuzz_trajectory_csv fuzz_env_config)
+foreach(t IN LISTS GRADNAV_FUZZ_TARGETS)
+  add_executable(${t} ${t}.cpp)
+  target_compile_options(${t} PRIVATE ${_fuzz_compile})
+  target_link_options(${t} PRIVATE ${_fuzz_link})
+  target_link_libraries(${t} PRIVATE gradnav_fuzz_readers)
+endforeach()
+add_custom_target(fuzz_all DEPENDS ${GRADNAV_FUZZ_TARGETS})

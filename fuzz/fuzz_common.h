@@ -1,0 +1,76 @@
+// Shared harness of the libFuzzer targets (fuzz/fuzz_*.cpp; docs/reliability.md). The readers take paths, so
+// each input is written to one temp file per process in /dev/shm (RAM, no disk wear) and read back through the
+// public reader. gradnav::Error is the expected outcome for bad input; any other exception is a finding and
+// aborts with its type and message, so libFuzzer saves the input. Crashes, sanitizer reports, timeouts and
+// allocations over -malloc_limit_mb are findings through libFuzzer itself.
+#pragma once
+
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <iostream>
+#include <streambuf>
+#include <string>
+#include <typeinfo>
+
+#include "render/error.h"
+
+namespace gradnav::fuzz {
+
+// The readers warn on stderr (dropped Gaussians); at thousands of inputs a second that output costs more than
+// the reading. Sanitizer and libFuzzer reports write to fd 2 directly and are unaffected.
+inline void silence_std_streams() {
+  static struct NullBuf : std::streambuf {
+    int overflow(int c) override { return c; }
+  } null_buf;
+  std::cerr.rdbuf(&null_buf);
+  std::cout.rdbuf(&null_buf);
+}
+
+// /dev/shm/gradnav_fuzz_<pid><suffix>; the suffix carries the extension when the reader dispatches on it.
+inline const std::string& temp_path(const char* suffix) {
+  static const std::string dir = access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp";
+  static const std::string path = dir + "/gradnav_fuzz_" + std::to_string(getpid()) + suffix;
+  static const bool cleanup = [] { return std::atexit([] { std::remove(path.c_str()); }) == 0; }();
+  (void)cleanup;
+  return path;
+}
+
+inline void write_input(const std::string& path, const std::uint8_t* data, std::size_t size) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) {
+    std::perror(path.c_str());
+    std::abort();  // the harness, not the reader, is broken
+  }
+  if (size && std::fwrite(data, 1, size, f) != size) std::abort();
+  std::fclose(f);
+}
+
+// Runs `read(path)` on the input; returns 0 (libFuzzer's "keep going") unless a finding aborts.
+template <class Read>
+int run_reader(const std::uint8_t* data, std::size_t size, const char* suffix, Read&& read) {
+  const std::string& path = temp_path(suffix);
+  write_input(path, data, size);
+  try {
+    read(path);
+    static const bool verbose = std::getenv("GRADNAV_FUZZ_VERBOSE") != nullptr;
+    if (verbose) std::fprintf(stderr, "accepted\n");
+  } catch (const gradnav::Error& e) {
+    // Expected: bad input, clear message. GRADNAV_FUZZ_VERBOSE=1 prints it (checking seeds, reading findings).
+    static const bool verbose = std::getenv("GRADNAV_FUZZ_VERBOSE") != nullptr;
+    if (verbose) std::fprintf(stderr, "rejected: %s\n", e.what());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "FINDING: the reader threw %s (not gradnav::Error): %s\n", typeid(e).name(), e.what());
+    std::abort();
+  } catch (...) {
+    std::fprintf(stderr, "FINDING: the reader threw a non-std exception\n");
+    std::abort();
+  }
+  return 0;
+}
+
+}  // namespace gradnav::fuzz

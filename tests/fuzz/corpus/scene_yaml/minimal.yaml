@@ -1,0 +1,5 @@
+splat: s.ply
+bounds: {min: [0, 0, 0], max: [1, 1, 1]}
+start: [0.5, 0.5, 0.5]
+goal: [0.6, 0.5, 0.5]
+camera: {width: 64, height: 36}
