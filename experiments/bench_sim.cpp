@@ -14,6 +14,7 @@
 
 #include <chrono>
 #include <map>
+#include <optional>
 #include <cstdio>
 #include <string>
 #include <thread>
@@ -128,6 +129,9 @@ int main(int argc, char** argv) {
   const double t_build = now_s();
   NavEnv env(cfg);
   const double build_s = now_s() - t_build;
+  NavEnvConfig cfg_norender = cfg;
+  cfg_norender.render.enabled = false;
+  NavEnv env_norender(cfg_norender);
   const int n = env.num_envs();
   at::manual_seed(0);
   BenchPolicy policy;
@@ -140,29 +144,17 @@ int main(int argc, char** argv) {
               env.obstacles().size());
   std::printf("environment construction (scene load, KD-tree, reference planning): %.2f s\n\n", build_s);
 
-  std::vector<Row> rows;
-  int ended = 0;
   std::map<std::string, int> reasons;
-  double cpu0 = 0.0;
-  auto collect = [&](Row& r, const StepTimings& t, double wall, int nsteps) {
-    r.cpu_ms_per_step = 1e3 * (cpu_s() - cpu0) / nsteps;
-    r.steps_per_s = double(n) * nsteps / wall;
-    r.ms_per_step = 1e3 * wall / nsteps;
-    r.dyn = 1e3 * t.dynamics_s / nsteps;
-    r.render = 1e3 * t.render_s / nsteps;
-    r.collision = 1e3 * t.collision_s / nsteps;
-    r.other = 1e3 * t.other_s / nsteps;
-    r.episodes_ended = ended;
-  };
+  int ended = 0;
 
   // Like a training batch some way into training, the envs are spread along the course: env i starts on the
   // reference trajectory at fraction i / N of its duration, with the reference velocity (a fresh reset puts
   // every drone at the start, whose view down the whole room is the most expensive to render).
-  auto spread = [&]() -> Observation {
-    env.reset();
-    if (!spread_starts) return env.observation();
-    QuadState s = env.state().detached();
-    const auto& ref = env.reference().samples;
+  auto spread = [&](NavEnv& e) -> Observation {
+    e.reset();
+    if (!spread_starts) return e.observation();
+    QuadState s = e.state().detached();
+    const auto& ref = e.reference().samples;
     std::vector<double> p(3 * n), v(3 * n);
     for (int i = 0; i < n; ++i) {
       const auto& r = ref[std::size_t(double(i) / n * (ref.size() - 1))];
@@ -176,70 +168,60 @@ int main(int argc, char** argv) {
     s.v_W = at::from_blob(v.data(), {n, 3}, at::kDouble).to(dt).clone();
     s.q_WB = at::tensor({1.0, 0.0, 0.0, 0.0}, at::kDouble).to(dt).repeat({n, 1});
     s.omega_B = at::zeros_like(s.omega_B);
-    return env.set_state(s);
+    return e.set_state(s);
   };
-
-  // Warm-up (allocations, page faults, thread pools).
-  {
-    at::NoGradGuard ng;
-    Observation o = env.reset();
-    for (int t = 0; t < 4; ++t) o = env.step(policy(env, o.obs)).next;
-  }
-
-  {  // forward, no autograd
-    at::NoGradGuard ng;
-    Observation o = spread();
-    env.reset_timings();
+  auto count = [&](const StepResult& r) {
+    ended += int(r.finished.size());
+    for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
+  };
+  auto finish = [&](Row& r, NavEnv& e, double t0, double c0, int nsteps) {
+    const double wall = now_s() - t0;
+    const StepTimings& t = e.timings();
+    r.cpu_ms_per_step = 1e3 * (cpu_s() - c0) / nsteps;
+    r.steps_per_s = double(n) * nsteps / wall;
+    r.ms_per_step = 1e3 * wall / nsteps;
+    r.dyn = 1e3 * t.dynamics_s / nsteps;
+    r.render = 1e3 * t.render_s / nsteps;
+    r.collision = 1e3 * t.collision_s / nsteps;
+    r.other = 1e3 * t.other_s / nsteps;
+    r.episodes_ended = ended;
+  };
+  // Rollouts of `steps` steps; with autograd, detached every `horizon` steps.
+  auto forward = [&](NavEnv& e, bool grad, const std::string& name) {
+    std::optional<at::NoGradGuard> ng;
+    if (!grad) ng.emplace();
+    Observation o = spread(e);
+    e.reset_timings();
     ended = 0;
-    const double t0 = now_s();
-    cpu0 = cpu_s();
+    const double t0 = now_s(), c0 = cpu_s();
     for (int t = 0; t < steps; ++t) {
-      StepResult r = env.step(policy(env, o.obs));
-      ended += int(r.finished.size());
-      for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
-      o = r.next;
-    }
-    Row row{"forward (no autograd)"};
-    collect(row, env.timings(), now_s() - t0, steps);
-    rows.push_back(row);
-  }
-  {  // forward with autograd recording, detached every horizon
-    Observation o = spread();
-    env.reset_timings();
-    ended = 0;
-    const double t0 = now_s();
-    cpu0 = cpu_s();
-    for (int t = 0; t < steps; ++t) {
-      if (t % horizon == 0) {
-        env.detach();
-        o = env.observation();
+      if (grad && t % horizon == 0) {
+        e.detach();
+        o = e.observation();
       }
-      StepResult r = env.step(policy(env, o.obs));
-      ended += int(r.finished.size());
-      for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
+      StepResult r = e.step(policy(e, o.obs));
+      count(r);
       o = r.next;
     }
-    Row row{"forward (autograd)"};
-    collect(row, env.timings(), now_s() - t0, steps);
-    rows.push_back(row);
-  }
+    Row row{name};
+    finish(row, e, t0, c0, steps);
+    return row;
+  };
   double grad_norm = 0.0;
-  {  // forward + backward through a horizon
-    Observation o = spread();
-    env.reset_timings();
+  // SHAC-like: `horizons` horizons of `horizon` steps, each followed by backward of the mean reward.
+  auto forward_backward = [&](NavEnv& e, const std::string& name) {
+    Observation o = spread(e);
+    e.reset_timings();
     ended = 0;
     double backward_s = 0.0;
-    const double t0 = now_s();
-    cpu0 = cpu_s();
+    const double t0 = now_s(), c0 = cpu_s();
     for (int h = 0; h < horizons; ++h) {
-      env.detach();
-      o = env.observation();
+      e.detach();
+      o = e.observation();
       at::Tensor loss = at::zeros({}, at::kFloat);
       for (int t = 0; t < horizon; ++t) {
-        StepResult r = env.step(policy(env, o.obs));
-        ended += int(r.finished.size());
-        for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
-      for (const auto& e : r.finished) ++reasons[termination_name(e.reason)];
+        StepResult r = e.step(policy(e, o.obs));
+        count(r);
         loss = loss - r.reward.sum() / double(n * horizon);
         o = r.next;
       }
@@ -250,17 +232,31 @@ int main(int argc, char** argv) {
       grad_norm = policy.W.grad().norm().item<double>();
     }
     const int nsteps = horizon * horizons;
-    Row row{"forward + backward (horizon " + std::to_string(horizon) + ")"};
-    collect(row, env.timings(), now_s() - t0, nsteps);
+    Row row{name};
+    finish(row, e, t0, c0, nsteps);
     row.backward = 1e3 * backward_s / nsteps;
-    rows.push_back(row);
+    return row;
+  };
+
+  {  // warm-up (allocations, page faults, thread pools)
+    at::NoGradGuard ng;
+    Observation o = env.reset();
+    for (int t = 0; t < 4; ++t) o = env.step(policy(env, o.obs)).next;
   }
+  const std::string fb = "forward + backward (horizon " + std::to_string(horizon) + ")";
+  std::vector<Row> rows;
+  rows.push_back(forward(env, false, "forward (no autograd)"));
+  rows.push_back(forward(env, true, "forward (autograd)"));
+  rows.push_back(forward_backward(env, fb));
+  rows.push_back(forward(env_norender, false, "forward (no autograd), rendering off"));
+  rows.push_back(forward_backward(env_norender, fb + ", rendering off"));
   print_rows(rows, n);
-  std::printf("\nms columns are per env.step() of all %d envs (backward: per step of the horizon). Episodes that "
-              "ended during the runs: %d, %d, %d. |dLoss/dW| = %.3g (finite gradients reached the policy).\n",
-              n, rows[0].episodes_ended, rows[1].episodes_ended, rows[2].episodes_ended, grad_norm);
-  std::printf("Policy: %s. Episode ends by reason:", policy.tracking ? "reference tracking + 0.1 random residual"
-                                                                      : "hover + 0.3 random residual");
+  std::printf("\nms columns are per env.step() of all %d envs (backward: per step of the horizon); CPU ms counts all "
+              "threads. |dLoss/dW| = %.3g (finite gradients reached the policy).\n",
+              n, grad_norm);
+  std::printf("Policy: %s. Episode ends by reason, all runs:", policy.tracking ? "reference tracking + 0.1 random residual"
+                                                                             : "hover + 0.3 random residual");
+  if (reasons.empty()) std::printf(" none");
   for (const auto& [k, v] : reasons) std::printf(" %s %d;", k.c_str(), v);
   std::printf("\n");
   return 0;
