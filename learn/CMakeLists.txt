@@ -1,0 +1,11 @@
+# gradnav_learn: GRaD-Nav networks (actor, critic, CENet, visual encoder), the SHAC trainer, the state-only hover
+# task, training configuration. <torch/torch.h> costs ~22 s per translation unit, so the module keeps few .cpp
+# files and precompiles the header once.
+if(NOT TARGET gradnav_sim)
+  message(WARNING "learn/ needs sim/: gradnav_learn is not built")
+  return()
+endif()
+file(GLOB GRADNAV_LEARN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(gradnav_learn STATIC ${GRADNAV_LEARN_SOURCES})
+target_link_libraries(gradnav_learn PUBLIC gradnav_sim torch)
+target_precompile_headers(gradnav_learn PRIVATE <torch/torch.h>)

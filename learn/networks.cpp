@@ -1,0 +1,237 @@
+#include "learn/networks.h"
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+#include <torch/script.h>
+
+#include "render/error.h"
+
+namespace gradnav::learn {
+
+namespace nn = torch::nn;
+
+MlpImpl::MlpImpl(int64_t in, const std::vector<int64_t>& units, int64_t out, bool layer_norm) {
+  body = register_module("body", nn::Sequential());
+  int64_t d = in;
+  for (int64_t u : units) {
+    body->push_back(nn::Linear(d, u));
+    body->push_back(nn::ELU());
+    if (layer_norm) body->push_back(nn::LayerNorm(nn::LayerNormOptions({u})));
+    d = u;
+  }
+  head = register_module("head", nn::Linear(d, out));
+}
+
+torch::Tensor MlpImpl::forward(const torch::Tensor& x) { return head->forward(body->forward(x)); }
+
+ActorImpl::ActorImpl(int64_t in, const std::vector<int64_t>& units, int64_t action_dim, double log_std_init) {
+  mlp = register_module("mlp", Mlp(in, units, action_dim, true));
+  log_std = register_parameter("log_std", torch::full({action_dim}, log_std_init));
+}
+
+torch::Tensor ActorImpl::mean(const torch::Tensor& x) { return mlp->forward(x); }
+
+torch::Tensor ActorImpl::act(const torch::Tensor& x, bool stochastic, c10::optional<at::Generator> gen) {
+  torch::Tensor mu = mean(x);
+  if (!stochastic) return torch::tanh(mu);
+  const torch::Tensor eps = at::normal(0.0, 1.0, mu.sizes(), gen, mu.options());
+  return torch::tanh(mu + log_std.exp() * eps);
+}
+
+CriticImpl::CriticImpl(int64_t in, const std::vector<int64_t>& units) {
+  mlp = register_module("mlp", Mlp(in, units, 1, true));
+  // Orthogonal init with gain sqrt(2) and zero bias on every Linear, the output included (reference §7.3).
+  torch::NoGradGuard ng;
+  for (auto& m : modules(false)) {
+    if (auto* lin = m->as<nn::Linear>()) {
+      nn::init::orthogonal_(lin->weight, std::sqrt(2.0));
+      nn::init::zeros_(lin->bias);
+    }
+  }
+}
+
+torch::Tensor CriticImpl::forward(const torch::Tensor& x) { return mlp->forward(x).squeeze(-1); }
+
+CENetImpl::CENetImpl(int64_t history_, int64_t step_dim_, int64_t target_dim, int64_t latent_,
+                     const std::vector<int64_t>& enc_units, const std::vector<int64_t>& dec_units)
+    : history(history_), step_dim(step_dim_), latent(latent_) {
+  // The encoder ends in a 4L-wide linear layer without activation, then the mu/logvar heads (reference §7.4).
+  encoder = register_module("encoder", Mlp(history * step_dim, enc_units, 4 * latent, false));
+  mu_head = register_module("mu_head", nn::Linear(4 * latent, latent));
+  logvar_head = register_module("logvar_head", nn::Linear(4 * latent, latent));
+  decoder = register_module("decoder", Mlp(latent, dec_units, target_dim, false));
+  torch::NoGradGuard ng;
+  for (auto& m : modules(false)) {
+    if (auto* lin = m->as<nn::Linear>()) {
+      nn::init::xavier_uniform_(lin->weight);
+      nn::init::zeros_(lin->bias);
+    }
+  }
+}
+
+CENetImpl::Out CENetImpl::forward(const torch::Tensor& hist, bool sample, c10::optional<at::Generator> gen) {
+  const torch::Tensor h = encoder->forward(hist.reshape({hist.size(0), history * step_dim}));
+  Out o;
+  o.mu = mu_head->forward(h).clamp(-1e3, 1e3);
+  o.logvar = logvar_head->forward(h).clamp(-20.0, 10.0);
+  if (sample) {
+    const torch::Tensor eps = at::normal(0.0, 1.0, o.mu.sizes(), gen, o.mu.options());
+    o.z = o.mu + (0.5 * o.logvar).exp() * eps;
+  } else {
+    o.z = o.mu;
+  }
+  o.recon = decoder->forward(o.z).clamp(-1e3, 1e3);
+  return o;
+}
+
+torch::Tensor CENetImpl::loss(const Out& out, const torch::Tensor& target, double beta, double* recon_out,
+                              double* kl_out) {
+  const torch::Tensor recon = (out.recon - target).pow(2).mean(1);
+  const torch::Tensor kl = -0.5 * (1 + out.logvar - out.mu.pow(2) - out.logvar.exp()).sum(1);
+  if (recon_out) *recon_out = recon.mean().item<double>();
+  if (kl_out) *kl_out = kl.mean().item<double>();
+  return (recon + beta * kl).clamp_max(1e4).mean();
+}
+
+// ------------------------------------------------------------------------------------------------ backbones
+
+namespace {
+
+struct FireImpl : nn::Module {
+  FireImpl(int64_t in, int64_t squeeze_ch, int64_t e1, int64_t e3) {
+    squeeze = register_module("squeeze", nn::Conv2d(nn::Conv2dOptions(in, squeeze_ch, 1)));
+    expand1x1 = register_module("expand1x1", nn::Conv2d(nn::Conv2dOptions(squeeze_ch, e1, 1)));
+    expand3x3 = register_module("expand3x3", nn::Conv2d(nn::Conv2dOptions(squeeze_ch, e3, 3).padding(1)));
+  }
+  torch::Tensor forward(const torch::Tensor& x) {
+    const torch::Tensor s = torch::relu(squeeze->forward(x));
+    return torch::cat({torch::relu(expand1x1->forward(s)), torch::relu(expand3x3->forward(s))}, 1);
+  }
+  nn::Conv2d squeeze{nullptr}, expand1x1{nullptr}, expand3x3{nullptr};
+};
+TORCH_MODULE(Fire);
+
+nn::MaxPool2d pool() { return nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).ceil_mode(true)); }
+
+}  // namespace
+
+nn::Sequential squeezenet11_features() {
+  // torchvision squeezenet1_1().features, index for index, so parameter names match (features.0.weight,
+  // features.3.squeeze.weight, ...).
+  return nn::Sequential(nn::Conv2d(nn::Conv2dOptions(3, 64, 3).stride(2)), nn::ReLU(), pool(), Fire(64, 16, 64, 64),
+                        Fire(128, 16, 64, 64), pool(), Fire(128, 32, 128, 128), Fire(256, 32, 128, 128), pool(),
+                        Fire(256, 48, 192, 192), Fire(384, 48, 192, 192), Fire(384, 64, 256, 256),
+                        Fire(512, 64, 256, 256));
+}
+
+nn::Sequential small_cnn_features() {
+  return nn::Sequential(nn::Conv2d(nn::Conv2dOptions(3, 32, 5).stride(2).padding(2)), nn::ReLU(),
+                        nn::Conv2d(nn::Conv2dOptions(32, 64, 3).stride(2).padding(1)), nn::ReLU(),
+                        nn::Conv2d(nn::Conv2dOptions(64, 128, 3).stride(2).padding(1)), nn::ReLU(),
+                        nn::Conv2d(nn::Conv2dOptions(128, 512, 3).stride(2).padding(1)), nn::ReLU());
+}
+
+VisualEncoderImpl::VisualEncoderImpl(const std::string& backbone, int64_t embedding_dim_)
+    : backbone_name(backbone), embedding_dim(embedding_dim_) {
+  if (backbone == "small_cnn") {
+    features = register_module("features", small_cnn_features());
+    torch::NoGradGuard ng;
+    // Kaiming init keeps the frozen random features' scale through the ReLUs.
+    for (auto& m : features->modules(false)) {
+      if (auto* c = m->as<nn::Conv2d>()) {
+        nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanIn, torch::kReLU);
+        nn::init::zeros_(c->bias);
+      }
+    }
+  } else if (backbone == "squeezenet") {
+    features = register_module("features", squeezenet11_features());
+  } else if (backbone != "none") {
+    throw Error("visual.backbone: expected small_cnn, squeezenet or none, got '" + backbone + "'");
+  }
+  fc = register_module("fc", nn::Linear(512, embedding_dim));
+  // Frozen: the backbone and the projection are never trained (reference §7.1, B11).
+  for (auto& p : parameters()) p.set_requires_grad(false);
+}
+
+torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& rgb_nhwc) {
+  torch::NoGradGuard ng;
+  if (!features || !rgb_nhwc.defined()) {
+    const int64_t n = rgb_nhwc.defined() ? rgb_nhwc.size(0) : 0;
+    return torch::zeros({n, embedding_dim});
+  }
+  const torch::Tensor x = rgb_nhwc.to(torch::kFloat).permute({0, 3, 1, 2}).contiguous();
+  const torch::Tensor f = features->forward(x).mean({2, 3});  // global average pool -> [N, 512]
+  return fc->forward(f);
+}
+
+void VisualEncoderImpl::load_backbone(const std::string& path) {
+  if (!features) throw Error("visual.weights: backbone 'none' has no weights to load (" + path + ")");
+  if (!std::filesystem::exists(path)) throw Error(path + ": backbone weights file not found");
+  torch::jit::Module m;
+  try {
+    m = torch::jit::load(path);
+  } catch (const std::exception& e) {
+    throw Error(path + ": not a TorchScript file (" + std::string(e.what()).substr(0, 200) + ")");
+  }
+  std::map<std::string, torch::Tensor> src;
+  for (const auto& p : m.named_parameters(true)) src[p.name] = p.value;
+  for (const auto& b : m.named_buffers(true)) src[b.name] = b.value;
+  torch::NoGradGuard ng;
+  for (auto& p : features->named_parameters(true)) {
+    const std::string name = "features." + p.key();
+    auto it = src.find(name);
+    if (it == src.end()) throw Error(path + ": missing parameter '" + name + "' for backbone " + backbone_name);
+    if (it->second.sizes() != p.value().sizes())
+      throw Error(path + ": parameter '" + name + "' has shape " + c10::str(it->second.sizes()) + ", expected " +
+                  c10::str(p.value().sizes()));
+    p.value().copy_(it->second);
+  }
+  // An optional `fc` (512 -> embedding) in the file replaces the random projection.
+  auto w = src.find("fc.weight");
+  auto b = src.find("fc.bias");
+  if (w != src.end() && b != src.end() && w->second.sizes() == fc->weight.sizes()) {
+    fc->weight.copy_(w->second);
+    fc->bias.copy_(b->second);
+  }
+}
+
+// ------------------------------------------------------------------------------------------------ normalizer
+
+RunningMeanStdImpl::RunningMeanStdImpl(int64_t dim) {
+  mean = register_buffer("mean", torch::zeros({dim}, torch::kFloat64));
+  var = register_buffer("var", torch::ones({dim}, torch::kFloat64));
+  count = register_buffer("count", torch::full({1}, 1e-4, torch::kFloat64));
+}
+
+void RunningMeanStdImpl::update(const torch::Tensor& x_in) {
+  torch::NoGradGuard ng;
+  const torch::Tensor x = x_in.detach().to(torch::kFloat64).reshape({-1, mean.size(0)});
+  const double n = double(x.size(0));
+  if (n == 0) return;
+  const torch::Tensor bmean = x.mean(0);
+  const torch::Tensor bvar = x.var(0, /*unbiased=*/false);
+  const double c = count.item<double>();
+  const double tot = c + n;
+  const torch::Tensor delta = bmean - mean;
+  const torch::Tensor m2 = var * c + bvar * n + delta.pow(2) * (c * n / tot);
+  mean.copy_(mean + delta * (n / tot));
+  var.copy_(m2 / tot);
+  count.fill_(tot);
+}
+
+torch::Tensor RunningMeanStdImpl::normalize(const torch::Tensor& x) const { return normalize_with(x, mean, var); }
+
+torch::Tensor RunningMeanStdImpl::normalize_with(const torch::Tensor& x, const torch::Tensor& m,
+                                                 const torch::Tensor& v) {
+  return (x - m.to(x.scalar_type())) / (v.to(x.scalar_type()) + 1e-5).sqrt();
+}
+
+int64_t num_parameters(nn::Module& m) {
+  int64_t n = 0;
+  for (const auto& p : m.parameters()) n += p.numel();
+  return n;
+}
+
+}  // namespace gradnav::learn

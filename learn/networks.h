@@ -1,0 +1,103 @@
+// GRaD-Nav networks (paper Sec. III-B, reference §7), LibTorch modules on the CPU, float32, batch-first.
+//
+//   Actor       pi(a | o, z, e): x = [o_t (16), z_t (16), e_t (24)] (normalized) -> MLP 512-256-128 (Linear, ELU,
+//               LayerNorm) -> mu [N, 4]; a = tanh(mu + exp(log_std) eps), log_std [4] learnable and state-independent
+//               (init -1, reference §7.2). Deterministic evaluation uses tanh(mu).
+//   Critic      V(s, z): x = [s_t (43), z_t (16)] (normalized) -> MLP 512-256-128 -> [N]. Orthogonal init, gain sqrt 2.
+//   CENet       beta-VAE (Sec. III-B.4, reference §7.4): encoder over a history [N, H, D] (H = 5 steps of
+//               [o_t, e_t], D = 16 + 24, oldest first) -> 256-256-256 -> (mu, logvar) [N, 16]; decoder 32-64-128-256
+//               -> o_{t+1} [N, 16]. Loss = MSE(recon, o_{t+1}) + beta KL(q(z|H) || N(0, I)), mean over samples.
+//   VisualEncoder  frozen conv backbone -> global average pool -> 512 -> frozen Linear -> e [N, 24]; input rgb
+//               [N, H, W, 3] in [0, 1]. Backbones: "small_cnn" (4 stride-2 convs, CPU-sized, frozen random) and
+//               "squeezenet" (SqueezeNet 1.1 features; weights from a TorchScript file with torchvision's
+//               parameter names, e.g. features.3.squeeze.weight). No gradient reaches the pixels or the
+//               encoder (DESIGN §4).
+//   RunningMeanStd  per-feature running mean/variance (parallel merge, count init 1e-4, var init 1), normalize
+//               (x - mu) / sqrt(var + 1e-5), differentiable in x (reference §4.6).
+// All parameters and buffers are registered, so torch::save/torch::load of a module round-trips it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+namespace gradnav::learn {
+
+// Linear -> ELU -> LayerNorm blocks, then a Linear output (reference §7.2/7.3).
+struct MlpImpl : torch::nn::Module {
+  MlpImpl(int64_t in, const std::vector<int64_t>& units, int64_t out, bool layer_norm = true);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::nn::Sequential body{nullptr};
+  torch::nn::Linear head{nullptr};
+};
+TORCH_MODULE(Mlp);
+
+struct ActorImpl : torch::nn::Module {
+  ActorImpl(int64_t in, const std::vector<int64_t>& units, int64_t action_dim, double log_std_init);
+  torch::Tensor mean(const torch::Tensor& x);  // pre-tanh mean
+  // tanh(mu + sigma eps) (reparameterized) when stochastic, tanh(mu) otherwise. `gen` may be undefined.
+  torch::Tensor act(const torch::Tensor& x, bool stochastic, c10::optional<at::Generator> gen = c10::nullopt);
+  Mlp mlp{nullptr};
+  torch::Tensor log_std;
+};
+TORCH_MODULE(Actor);
+
+struct CriticImpl : torch::nn::Module {
+  CriticImpl(int64_t in, const std::vector<int64_t>& units);
+  torch::Tensor forward(const torch::Tensor& x);  // [N]
+  Mlp mlp{nullptr};
+};
+TORCH_MODULE(Critic);
+
+struct CENetImpl : torch::nn::Module {
+  CENetImpl(int64_t history, int64_t step_dim, int64_t target_dim, int64_t latent, const std::vector<int64_t>& enc_units,
+            const std::vector<int64_t>& dec_units);
+  struct Out {
+    torch::Tensor z, mu, logvar, recon;
+  };
+  // hist [N, history, step_dim]; z sampled with `gen` (mu when !sample).
+  Out forward(const torch::Tensor& hist, bool sample, c10::optional<at::Generator> gen = c10::nullopt);
+  // MSE(recon, target) + beta KL, averaged over rows where mask (bool [N]) is true; also returns the parts.
+  static torch::Tensor loss(const Out& out, const torch::Tensor& target, double beta, double* recon_out = nullptr,
+                            double* kl_out = nullptr);
+  int64_t history, step_dim, latent;
+  Mlp encoder{nullptr};
+  torch::nn::Linear mu_head{nullptr}, logvar_head{nullptr};
+  Mlp decoder{nullptr};
+};
+TORCH_MODULE(CENet);
+
+// SqueezeNet 1.1 `features` (torchvision layout and parameter names): 3 -> 512 channels.
+torch::nn::Sequential squeezenet11_features();
+// A CPU-sized backbone: 4 convs (5x5 s2, 3x3 s2 x3) with ReLU, 3 -> 32 -> 64 -> 128 -> 512 channels.
+torch::nn::Sequential small_cnn_features();
+
+struct VisualEncoderImpl : torch::nn::Module {
+  // backbone: "small_cnn" | "squeezenet" | "none" (e = 0, for state-only tasks).
+  VisualEncoderImpl(const std::string& backbone, int64_t embedding_dim);
+  torch::Tensor forward(const torch::Tensor& rgb_nhwc);  // [N, H, W, 3] -> [N, embedding_dim], no grad
+  // Copies parameters from a TorchScript file whose named parameters include `features.*` with the backbone's
+  // names and shapes (torchvision's scripted squeezenet1_1 qualifies); throws gradnav::Error otherwise.
+  void load_backbone(const std::string& torchscript_path);
+  std::string backbone_name;
+  int64_t embedding_dim;
+  torch::nn::Sequential features{nullptr};
+  torch::nn::Linear fc{nullptr};
+};
+TORCH_MODULE(VisualEncoder);
+
+struct RunningMeanStdImpl : torch::nn::Module {
+  explicit RunningMeanStdImpl(int64_t dim);
+  void update(const torch::Tensor& x);  // x [N, dim], detached inside
+  torch::Tensor normalize(const torch::Tensor& x) const;
+  // Normalizes with explicit statistics (a snapshot taken at epoch start).
+  static torch::Tensor normalize_with(const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& var);
+  torch::Tensor mean, var, count;  // [dim], [dim], [1] (float64)
+};
+TORCH_MODULE(RunningMeanStd);
+
+// Parameter count of a module (tests, logs).
+int64_t num_parameters(torch::nn::Module& m);
+
+}  // namespace gradnav::learn

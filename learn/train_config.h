@@ -1,0 +1,94 @@
+// Configuration of a GRaD-Nav (SHAC) training run, read from YAML (experiments/configs/*.yaml). Every key is
+// optional (defaults below: the CPU-sized default; `experiments/configs/paper.yaml` has the paper's table);
+// unknown keys are rejected and bad values raise gradnav::Error naming the file and key.
+//
+//   seed: 1                  # network init, policy/CENet sampling (the env has its own env.seed)
+//   num_threads: 2           # LibTorch intra-op threads (results are deterministic for a given seed + count)
+//   max_epochs: 200          # SHAC epochs (one actor update + critic iterations + one CENet update each)
+//   horizon: 32              # steps per rollout (short-horizon BPTT), continuing from the last epoch's states
+//   gamma: 0.99
+//   lambda: 0.95             # TD(lambda) critic targets
+//   lpf: 0.5                 # trainer low-pass filter on actions, a = lpf u + (1 - lpf) stopgrad(a_prev); 1 = off
+//   obs_rms: true            # running mean/std normalization of actor and critic inputs
+//   save_interval: 50        # epochs between periodic checkpoints (0 = none)
+//   actor:  {units: [512, 256, 128], lr: 1e-4, log_std_init: -1.0}
+//   critic: {units: [512, 256, 128], lr: 1e-4, iterations: 16, num_batch: 4, target_alpha: 0.2}
+//   cenet:  {enabled: true, history: 5, latent: 16, encoder_units: [256, 256, 256],
+//            decoder_units: [32, 64, 128, 256], kl_weight: 1.0, lr: 5e-4, weight_decay: 1e-2, iterations: 1}
+//   visual: {backbone: small_cnn, weights: "", embedding: 24}   # small_cnn | squeezenet | none
+//   optim:  {betas: [0.7, 0.95], weight_decay: 5e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1e-5}
+//                            # lr_schedule: cosine | linear | constant, applied to all optimizers per epoch
+//   eval:   {num_envs: 10, seed: 1000}
+//   env:    {...}            # the navigation environment, sim/nav_env_config.h (task: nav)
+//   task: nav                # nav (NavEnv) | hover (learn/hover_env.h, state only)
+//   hover:  {...}            # learn/hover_env.h, with task: hover
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "learn/hover_env.h"
+#include "render/yaml_util.h"
+#include "sim/nav_env_config.h"
+
+namespace gradnav::learn {
+
+struct TrainConfig {
+  std::uint64_t seed = 1;
+  int num_threads = 2;
+  int max_epochs = 200;
+  int horizon = 32;
+  double gamma = 0.99;
+  double lambda = 0.95;
+  double lpf = 0.5;
+  bool obs_rms = true;
+  int save_interval = 50;
+
+  std::vector<int64_t> actor_units{512, 256, 128};
+  double actor_lr = 1e-4;
+  double log_std_init = -1.0;
+
+  std::vector<int64_t> critic_units{512, 256, 128};
+  double critic_lr = 1e-4;
+  int critic_iterations = 16;
+  int critic_batches = 4;
+  double target_alpha = 0.2;
+
+  bool cenet_enabled = true;
+  int history = 5;
+  int latent = 16;
+  std::vector<int64_t> cenet_encoder_units{256, 256, 256};
+  std::vector<int64_t> cenet_decoder_units{32, 64, 128, 256};
+  double kl_weight = 1.0;
+  double cenet_lr = 5e-4;
+  double cenet_weight_decay = 1e-2;
+  int cenet_iterations = 1;
+
+  std::string backbone = "small_cnn";
+  std::string backbone_weights;  // absolute after from_yaml; "" = frozen random
+  int embedding = 24;
+
+  double beta1 = 0.7, beta2 = 0.95;
+  double weight_decay = 5e-3;
+  double grad_norm = 1.0;
+  std::string lr_schedule = "cosine";
+  double lr_min = 1e-5;
+
+  int eval_num_envs = 10;
+  std::uint64_t eval_seed = 1000;
+
+  std::string task = "nav";
+  sim::NavEnvConfig env;
+  HoverEnvConfig hover;
+
+  // The learning rate at the start of `epoch` for base rate lr0.
+  double lr_at(double lr0, int epoch) const;
+
+  static TrainConfig from_yaml(const yaml::Reader& root);
+  static TrainConfig load(const std::string& path);
+  // From YAML text (a config stored in a checkpoint); `file` names it in errors and anchors relative paths.
+  static TrainConfig parse(const std::string& text, const std::string& file);
+};
+
+}  // namespace gradnav::learn

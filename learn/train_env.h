@@ -1,0 +1,50 @@
+// The environment interface the trainer needs (learn/shac.h), with the observation/step types of sim/nav_env.h:
+// reset, a differentiable step from actions [N, 4] in [-1, 1], detach at a horizon start, and optional
+// save/restore of the whole env state (RNG included) for bit-identical resume. NavEnvAdapter wraps sim::NavEnv;
+// HoverEnv (learn/hover_env.h) is the state-only task of the tests.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <ATen/core/Tensor.h>
+
+#include "sim/nav_env.h"
+
+namespace gradnav::learn {
+
+class TrainEnv {
+ public:
+  virtual ~TrainEnv() = default;
+  virtual int num_envs() const = 0;
+  virtual int64_t obs_dim() const = 0;         // columns of Observation::obs
+  virtual int64_t privileged_dim() const = 0;  // columns of Observation::privileged
+  virtual sim::Observation reset() = 0;
+  virtual sim::StepResult step(const at::Tensor& action) = 0;
+  virtual void detach() = 0;
+  virtual const sim::Observation& observation() const = 0;
+  // Everything needed to continue identically; empty = not supported (resume then resets the env).
+  virtual std::vector<at::Tensor> state_tensors() const { return {}; }
+  virtual bool load_state_tensors(const std::vector<at::Tensor>&) { return false; }
+  virtual sim::NavEnv* nav() { return nullptr; }  // the underlying NavEnv, if any (evaluation figures)
+};
+
+// sim::NavEnv as a TrainEnv. NavEnv keeps its RNG and episode bookkeeping private, so its state cannot be saved:
+// a resumed run continues from fresh resets (same weights, optimizers and statistics), not bit-identically.
+class NavEnvAdapter : public TrainEnv {
+ public:
+  explicit NavEnvAdapter(std::unique_ptr<sim::NavEnv> env) : env_(std::move(env)) {}
+  int num_envs() const override { return env_->num_envs(); }
+  int64_t obs_dim() const override { return sim::kObsDim; }
+  int64_t privileged_dim() const override { return sim::kPrivilegedDim; }
+  sim::Observation reset() override { return env_->reset(); }
+  sim::StepResult step(const at::Tensor& action) override { return env_->step(action); }
+  void detach() override { env_->detach(); }
+  const sim::Observation& observation() const override { return env_->observation(); }
+  sim::NavEnv* nav() override { return env_.get(); }
+
+ private:
+  std::unique_ptr<sim::NavEnv> env_;
+};
+
+}  // namespace gradnav::learn
