@@ -9,11 +9,18 @@
 namespace gradnav::yaml {
 
 YAML::Node load_file(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": file not found");
+  // The non-throwing status: exists() throws std::filesystem_error on e.g. a name that is too long.
+  std::error_code ec;
+  const std::filesystem::file_status st = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(st)) throw Error(path + ": file not found");
+  // A directory opens as a stream, and reading it throws std::ios_base::failure from inside yaml-cpp.
+  if (std::filesystem::is_directory(st)) throw Error(path + ": is a directory, expected a YAML file");
   try {
     return YAML::LoadFile(path);
   } catch (const YAML::Exception& e) {
     throw Error(path + ": YAML syntax error at line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  } catch (const std::exception& e) {  // I/O errors below yaml-cpp
+    throw Error(path + ": cannot read: " + e.what());
   }
 }
 
