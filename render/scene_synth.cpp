@@ -942,8 +942,9 @@ SynthScene synthesize_scene(const std::string& name, const SynthOptions& options
   auto build = [&](double sp, GaussianCloud* cloud) {
     Builder B(cloud, mix64(seed ^ 0xa11ce));
     emit_room(B, tex, sp);
-    // Props are denser than the walls (they are small and near); the gate densest, capped at 2.5 cm.
-    const double sp_gate = std::max(sp / 4, std::min(0.025, sp / 2));
+    // Props are denser than the walls (they are small and near); the gate densest, at most 2.5 cm at any size
+    // (its bars are 0.55 m from the gate centre, so their 3-sigma extent must stay small).
+    const double sp_gate = std::min(0.025, sp / 2);
     B.set_footprint(0.6, 0.3);
     emit_prop(B, gate_prop, sp_gate, seed + 3);
     B.set_footprint(0.8, 0.4);

@@ -26,7 +26,7 @@ struct SynthOptions {
   int seed = 1;
   // Approximate total number of Gaussians (within a few %); the default gives tens of thousands. Up to ~1M for
   // scaling tests; [1000, 5000000] accepted, else gradnav::Error.
-  int target_gaussians = 40000;
+  int target_gaussians = 25000;
   int sh_degree = 0;  // degree of the written SH (higher coefficients are small view-dependent variation)
 };
 

@@ -262,7 +262,8 @@ TEST_CASE("the size knob scales the number of Gaussians", "[scene_synth]") {
     CHECK(double(s.cloud.size()) >= 0.75 * target);
     CHECK(double(s.cloud.size()) <= 1.25 * target);
   }
-  CHECK(synthesize_scene("gate_mid").cloud.size() > 30000);  // default: tens of thousands
+  CHECK(double(synthesize_scene("gate_mid").cloud.size()) >= 0.75 * SynthOptions{}.target_gaussians);
+  CHECK(synthesize_scene("gate_mid").cloud.size() >= 20000);  // default: tens of thousands
   SynthOptions bad;
   bad.target_gaussians = 10;
   CHECK_THROWS_AS(synthesize_scene("gate_mid", bad), Error);
