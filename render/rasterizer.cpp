@@ -516,16 +516,19 @@ void SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen:
   out->width = camera.width;
   out->height = camera.height;
   const std::size_t P = out->pixels();
-  out->rgb.assign(options.rgb ? P * 3 * T_WC.size() : 0, 0.0f);
-  out->depth.assign(options.depth ? P * T_WC.size() : 0, 0.0f);
-  out->alpha.assign(options.alpha ? P * T_WC.size() : 0, 0.0f);
+  // resize, not assign: every pixel is written below, so zero-filling would only cost time.
+  out->rgb.resize(options.rgb ? P * 3 * T_WC.size() : 0);
+  out->depth.resize(options.depth ? P * T_WC.size() : 0);
+  out->alpha.resize(options.alpha ? P * T_WC.size() : 0);
   for (const auto& T : T_WC)
     if (!T.matrix().allFinite()) throw Error("render: camera pose T_WC has non-finite entries");
   const int threads = options.num_threads > 0 ? options.num_threads : omp_get_max_threads();
   const int n = int(T_WC.size());
 #pragma omp parallel num_threads(std::max(1, std::min(threads, n)))
   {
-    Scratch scratch;
+    // Per-thread scratch kept across calls (OpenMP reuses its threads), so a steady stream of renders
+    // allocates nothing.
+    static thread_local Scratch scratch;
 #pragma omp for schedule(dynamic, 1)
     for (int i = 0; i < n; ++i) {
       impl_->render_one(camera, T_WC[i], options, scratch, options.rgb ? out->rgb.data() + P * 3 * i : nullptr,
