@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <exception>
 #include <iostream>
+#include <map>
 #include <streambuf>
 #include <string>
 #include <typeinfo>
@@ -30,13 +31,19 @@ inline void silence_std_streams() {
   std::cout.rdbuf(&null_buf);
 }
 
-// /dev/shm/gradnav_fuzz_<pid><suffix>; the suffix carries the extension when the reader dispatches on it.
-inline const std::string& temp_path(const char* suffix) {
+// /dev/shm/gradnav_fuzz_<pid><suffix>, one per suffix; the suffix carries the extension when the reader
+// dispatches on it. Removed at exit.
+inline const std::string& temp_path(const std::string& suffix) {
   static const std::string dir = access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp";
-  static const std::string path = dir + "/gradnav_fuzz_" + std::to_string(getpid()) + suffix;
-  static const bool cleanup = [] { return std::atexit([] { std::remove(path.c_str()); }) == 0; }();
-  (void)cleanup;
-  return path;
+  static std::map<std::string, std::string> paths;
+  auto it = paths.find(suffix);
+  if (it == paths.end()) {
+    if (paths.empty()) std::atexit([] {
+      for (const auto& kv : paths) std::remove(kv.second.c_str());
+    });
+    it = paths.emplace(suffix, dir + "/gradnav_fuzz_" + std::to_string(getpid()) + suffix).first;
+  }
+  return it->second;
 }
 
 inline void write_input(const std::string& path, const std::uint8_t* data, std::size_t size) {
