@@ -13,6 +13,9 @@ int main(int argc, char** argv) {
 #ifdef GRADNAV_HAVE_PLANNING
   gradnav::cli::register_plan_commands(app);
 #endif
+#ifdef GRADNAV_HAVE_LEARN
+  gradnav::cli::register_learn_commands(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -349,6 +349,11 @@ void get(torch::serialize::InputArchive& ar, const std::string& key, torch::nn::
   ar.read(key, sub);
   m.load(sub);
 }
+torch::Tensor read_tensor(torch::serialize::InputArchive& ar, const std::string& key) {
+  torch::Tensor t;  // a fresh tensor each time: reading into one that holds archive storage cannot resize it
+  ar.read(key, t);
+  return t;
+}
 torch::Tensor text_tensor(const std::string& s) {
   torch::Tensor t = torch::empty({int64_t(s.size())}, torch::kUInt8);
   if (!s.empty()) std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
@@ -404,16 +409,33 @@ void ShacTrainer::save(const std::string& path) const {
   fs::rename(tmp, path);
 }
 
+namespace {
+std::string first_line(const std::string& s) { return s.substr(0, std::min(s.find('\n'), std::size_t(300))); }
+}  // namespace
+
 void ShacTrainer::load(const std::string& path) {
   if (!std::filesystem::exists(path)) throw Error(path + ": checkpoint not found");
+  // Any LibTorch error (a missing key, a wrong shape, a corrupted archive) becomes one gradnav::Error naming the
+  // file. A failed load may leave the trainer partly overwritten: construct a new one before retrying.
+  try {
+    load_impl(path);
+  } catch (const gradnav::Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(path + ": not a valid gradnav checkpoint (" + first_line(e.what()) + ")");
+  }
+}
+
+void ShacTrainer::load_impl(const std::string& path) {
   torch::serialize::InputArchive ar;
   try {
     ar.load_from(path);
   } catch (const std::exception& e) {
     throw Error(path + ": not a gradnav checkpoint (" + std::string(e.what()).substr(0, 200) + ")");
   }
-  torch::Tensor dims;
-  ar.read("dims", dims);
+  const torch::Tensor dims = read_tensor(ar, "dims");
+  if (dims.dim() != 1 || dims.numel() != 5) throw Error(path + ": malformed checkpoint ('dims' has " +
+                                                        std::to_string(dims.numel()) + " entries, expected 5)");
   const std::vector<int64_t> want{obs_dim_, priv_dim_, int64_t(cfg_.embedding), int64_t(cfg_.latent),
                                   int64_t(cfg_.history)};
   for (std::size_t k = 0; k < want.size(); ++k)
@@ -440,40 +462,29 @@ void ShacTrainer::load(const std::string& path) {
     throw Error(path + ": checkpoint does not match the networks of this configuration (" +
                 std::string(e.what()).substr(0, 300) + ")");
   }
-  torch::Tensor counters, best, t;
-  ar.read("counters", counters);
+  const torch::Tensor counters = read_tensor(ar, "counters");
   epoch_ = int(counters[0].item<int64_t>());
   skipped_ = int(counters[1].item<int64_t>());
   episodes_ = int(counters[2].item<int64_t>());
-  ar.read("best_return", best);
-  best_return_ = best.item<double>();
-  ar.read("ep_returns", t);
-  ep_returns_ = tensor_deque(t);
-  ar.read("ep_lengths", t);
-  ep_lengths_ = tensor_deque(t);
-  ar.read("ep_success", t);
-  ep_success_ = tensor_deque(t);
-  ar.read("gen_state", t);
-  gen_.set_state(t);
-  torch::Tensor carry;
-  ar.read("carry", carry);
+  best_return_ = read_tensor(ar, "best_return").item<double>();
+  ep_returns_ = tensor_deque(read_tensor(ar, "ep_returns"));
+  ep_lengths_ = tensor_deque(read_tensor(ar, "ep_lengths"));
+  ep_success_ = tensor_deque(read_tensor(ar, "ep_success"));
+  gen_.set_state(read_tensor(ar, "gen_state"));
+  const torch::Tensor carry = read_tensor(ar, "carry");
   started_ = false;
   if (carry[0].item<int64_t>() != 0) {
     std::vector<at::Tensor> env_state(size_t(carry[1].item<int64_t>()));
-    for (std::size_t k = 0; k < env_state.size(); ++k) ar.read("env_state_" + std::to_string(k), env_state[k]);
+    for (std::size_t k = 0; k < env_state.size(); ++k) env_state[k] = read_tensor(ar, "env_state_" + std::to_string(k));
     if (env_.load_state_tensors(env_state)) {
-      ar.read("hist", hist_);
-      ar.read("e_cur", e_cur_);
-      ar.read("lpf_prev", lpf_prev_);
-      ar.read("fresh", t);
-      fresh_ = t.to(torch::kBool);
+      hist_ = read_tensor(ar, "hist");
+      e_cur_ = read_tensor(ar, "e_cur");
+      lpf_prev_ = read_tensor(ar, "lpf_prev");
+      fresh_ = read_tensor(ar, "fresh").to(torch::kBool);
       cur_ = env_.observation();
       if (!cur_.rgb.defined()) {
-        try {
-          ar.read("cur_rgb", t);
-          cur_.rgb = t;
-        } catch (const std::exception&) {
-        }
+        torch::Tensor rgb;
+        if (ar.try_read("cur_rgb", rgb)) cur_.rgb = rgb;
       }
       started_ = true;
     }
@@ -488,8 +499,9 @@ std::string ShacTrainer::read_config_text(const std::string& path) {
     ar.load_from(path);
     ar.read("config_yaml", t);
   } catch (const std::exception& e) {
-    throw Error(path + ": not a gradnav checkpoint (" + std::string(e.what()).substr(0, 200) + ")");
+    throw Error(path + ": not a gradnav checkpoint (" + first_line(e.what()) + ")");
   }
+  if (t.scalar_type() != torch::kUInt8 || t.dim() != 1) throw Error(path + ": malformed checkpoint ('config_yaml')");
   t = t.contiguous();
   return std::string(reinterpret_cast<const char*>(t.data_ptr<uint8_t>()), size_t(t.numel()));
 }

@@ -82,6 +82,7 @@ class ShacTrainer {
  private:
   torch::Tensor step_features(const sim::Observation& o, torch::Tensor* e_out);  // [o, e] and e
   void apply_lr();
+  void load_impl(const std::string& path);
 
   TrainConfig cfg_;
   TrainEnv& env_;
