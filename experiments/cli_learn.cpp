@@ -164,6 +164,7 @@ void register_train(CLI::App& app) {
     }
     if (tty) std::printf("\n");
     trainer.save(out + "/checkpoints/final.pt");
+    if (cfg.task == "nav") trainer.export_policy(out + "/policy.pt");
     std::printf("trained %d epochs in %s; best mean return %.1f; checkpoints in %s/checkpoints, metrics %s\n",
                 done_here, fmt_duration(elapsed).c_str(), best, out.c_str(), csv.c_str());
   });
@@ -421,11 +422,40 @@ void register_eval(CLI::App& app) {
   });
 }
 
+void register_export(CLI::App& app) {
+  struct Args {
+    std::string checkpoint, out;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("export", "Export a checkpoint's policy as one TorchScript module");
+  cmd->add_option("--checkpoint", a->checkpoint, "A checkpoint of `gradnav train`")->required();
+  cmd->add_option("-o,--out", a->out, "Output file (default <run>/policy.pt)");
+  cmd->callback([a] {
+    const fs::path run = fs::path(a->checkpoint).parent_path().parent_path();
+    TrainConfig cfg = TrainConfig::parse(ShacTrainer::read_config_text(a->checkpoint), (run / "config.yaml").string());
+    // The networks' shapes need the env's dimensions, not the env itself: a one-env hover/nav instance supplies them.
+    std::unique_ptr<learn::TrainEnv> env;
+    if (cfg.task == "hover") {
+      cfg.hover.num_envs = 1;
+      env = std::make_unique<learn::HoverEnv>(cfg.hover);
+    } else {
+      cfg.env.num_envs = 1;
+      env = std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
+    }
+    ShacTrainer trainer(cfg, *env);
+    trainer.load(a->checkpoint);
+    const std::string out = a->out.empty() ? (run / "policy.pt").string() : a->out;
+    trainer.export_policy(out);
+    std::printf("wrote %s\n", out.c_str());
+  });
+}
+
 }  // namespace
 
 void register_learn_commands(CLI::App& app) {
   register_train(app);
   register_eval(app);
+  register_export(app);
 }
 
 }  // namespace gradnav::cli

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <sstream>
 
 #include <torch/script.h>
 
@@ -126,17 +127,19 @@ nn::Sequential squeezenet11_features() {
                         Fire(512, 64, 256, 256));
 }
 
-nn::Sequential small_cnn_features() {
+nn::Sequential small_cnn_features(bool grid) {
+  const int64_t last = grid ? 128 : 512;
   return nn::Sequential(nn::Conv2d(nn::Conv2dOptions(3, 32, 5).stride(2).padding(2)), nn::ReLU(),
                         nn::Conv2d(nn::Conv2dOptions(32, 64, 3).stride(2).padding(1)), nn::ReLU(),
                         nn::Conv2d(nn::Conv2dOptions(64, 128, 3).stride(2).padding(1)), nn::ReLU(),
-                        nn::Conv2d(nn::Conv2dOptions(128, 512, 3).stride(2).padding(1)), nn::ReLU());
+                        nn::Conv2d(nn::Conv2dOptions(128, last, 3).stride(2).padding(1)), nn::ReLU());
 }
 
 VisualEncoderImpl::VisualEncoderImpl(const std::string& backbone, int64_t embedding_dim_)
     : backbone_name(backbone), embedding_dim(embedding_dim_) {
-  if (backbone == "small_cnn") {
-    features = register_module("features", small_cnn_features());
+  if (backbone == "small_cnn" || backbone == "small_cnn_global") {
+    grid = backbone == "small_cnn";
+    features = register_module("features", small_cnn_features(grid));
     torch::NoGradGuard ng;
     // Kaiming init keeps the frozen random features' scale through the ReLUs.
     for (auto& m : features->modules(false)) {
@@ -148,7 +151,7 @@ VisualEncoderImpl::VisualEncoderImpl(const std::string& backbone, int64_t embedd
   } else if (backbone == "squeezenet") {
     features = register_module("features", squeezenet11_features());
   } else if (backbone != "none") {
-    throw Error("visual.backbone: expected small_cnn, squeezenet or none, got '" + backbone + "'");
+    throw Error("visual.backbone: expected small_cnn, small_cnn_global, squeezenet or none, got '" + backbone + "'");
   }
   fc = register_module("fc", nn::Linear(512, embedding_dim));
   // Frozen: the backbone and the projection are never trained (reference §7.1, B11).
@@ -162,7 +165,9 @@ torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& rgb_nhwc) {
     return torch::zeros({n, embedding_dim});
   }
   const torch::Tensor x = rgb_nhwc.to(torch::kFloat).permute({0, 3, 1, 2}).contiguous();
-  const torch::Tensor f = features->forward(x).mean({2, 3});  // global average pool -> [N, 512]
+  const torch::Tensor y = features->forward(x);
+  // -> [N, 512]: a 2 x 2 grid of 128 channels (keeps where things are in the view) or the global average.
+  const torch::Tensor f = grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
   return fc->forward(f);
 }
 
@@ -226,6 +231,143 @@ torch::Tensor RunningMeanStdImpl::normalize(const torch::Tensor& x) const { retu
 torch::Tensor RunningMeanStdImpl::normalize_with(const torch::Tensor& x, const torch::Tensor& m,
                                                  const torch::Tensor& v) {
   return (x - m.to(x.scalar_type())) / (v.to(x.scalar_type()) + 1e-5).sqrt();
+}
+
+torch::Tensor policy_act(Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms, bool use_cenet,
+                         const torch::Tensor& obs_in, const torch::Tensor& rgb, torch::Tensor& history) {
+  torch::NoGradGuard ng;
+  const torch::Tensor obs = obs_in.to(torch::kFloat);
+  const int64_t n = obs.size(0);
+  const torch::Tensor e = rgb.defined() && visual->features ? visual->forward(rgb) : torch::zeros({n, visual->embedding_dim});
+  history = torch::cat({history.slice(1, 1), torch::cat({obs, e}, 1).unsqueeze(1)}, 1);
+  const torch::Tensor z = use_cenet ? cenet->forward(history, false).z : torch::zeros({n, cenet->latent});
+  torch::Tensor xa = torch::cat({obs, z, e}, 1);
+  if (rms) xa = (*rms)->normalize(xa);
+  return actor->act(xa, false);
+}
+
+// ------------------------------------------------------------------------------------------------ export
+
+namespace {
+
+// Emits TorchScript for a module tree into `code`, registering its weights on `m` under `prefix`_<k>.
+struct ScriptGen {
+  torch::jit::Module& m;
+  std::string code;
+  int counter = 0;
+
+  std::string param(const torch::Tensor& t) {
+    const std::string name = "p" + std::to_string(counter++);
+    m.register_parameter(name, t.detach().clone().contiguous(), false);
+    return "self." + name;
+  }
+  void line(const std::string& s) { code += "    " + s + "\n"; }
+
+  void conv(const std::string& x, nn::Conv2dImpl& c) {
+    const auto& o = c.options;
+    const auto pad = c10::get<torch::ExpandingArray<2>>(o.padding());
+    line(x + " = torch.conv2d(" + x + ", " + param(c.weight) + ", " + (o.bias() ? param(c.bias) : "None") + ", [" +
+         std::to_string((*o.stride())[0]) + ", " + std::to_string((*o.stride())[1]) + "], [" +
+         std::to_string((*pad)[0]) + ", " + std::to_string((*pad)[1]) + "])");
+  }
+  void linear(const std::string& x, nn::LinearImpl& l) {
+    line(x + " = torch.linear(" + x + ", " + param(l.weight) + ", " + param(l.bias) + ")");
+  }
+  void sequential(const std::string& x, nn::Sequential& seq) {
+    for (const auto& child : seq->children()) {
+      if (auto* c = child->as<nn::Conv2d>()) conv(x, *c);
+      else if (child->as<nn::ReLU>()) line(x + " = torch.relu(" + x + ")");
+      else if (child->as<nn::ELU>()) line(x + " = torch.elu(" + x + ")");
+      else if (auto* l = child->as<nn::Linear>()) linear(x, *l);
+      else if (auto* ln = child->as<nn::LayerNorm>())
+        line(x + " = torch.layer_norm(" + x + ", [" + std::to_string(ln->options.normalized_shape()[0]) + "], " +
+             param(ln->weight) + ", " + param(ln->bias) + ", " + std::to_string(ln->options.eps()) + ")");
+      else if (auto* mp = child->as<nn::MaxPool2d>()) {
+        const auto& o = mp->options;
+        line(x + " = torch.max_pool2d(" + x + ", [" + std::to_string((*o.kernel_size())[0]) + ", " +
+             std::to_string((*o.kernel_size())[1]) + "], [" + std::to_string((*o.stride())[0]) + ", " +
+             std::to_string((*o.stride())[1]) + "], [0, 0], [1, 1], " + (o.ceil_mode() ? "True" : "False") + ")");
+      } else if (auto* f = child->as<FireImpl>()) {
+        const std::string s = x + "_s";
+        line(s + " = " + x);
+        conv(s, *f->squeeze);
+        line(s + " = torch.relu(" + s + ")");
+        const std::string a = x + "_a", b = x + "_b";
+        line(a + " = " + s);
+        conv(a, *f->expand1x1);
+        line(b + " = " + s);
+        conv(b, *f->expand3x3);
+        line(x + " = torch.cat([torch.relu(" + a + "), torch.relu(" + b + ")], 1)");
+      } else {
+        throw Error("export: unsupported layer " + child->name());
+      }
+    }
+  }
+  void mlp(const std::string& x, MlpImpl& net) {
+    sequential(x, net.body);
+    linear(x, *net.head);
+  }
+};
+
+}  // namespace
+
+void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms,
+                   bool use_cenet, int64_t obs_dim) {
+  torch::NoGradGuard ng;
+  torch::jit::Module m(c10::QualifiedName("__torch__.gradnav.Policy"));
+  ScriptGen g{m, "", 0};
+  const int64_t emb = visual->embedding_dim, lat = cenet->latent, hist = cenet->history, D = cenet->step_dim;
+  if (D != obs_dim + emb) throw Error("export: CENet step size " + std::to_string(D) + " != obs " +
+                                      std::to_string(obs_dim) + " + embedding " + std::to_string(emb));
+  g.code += "def forward(self, obs: Tensor, rgb: Tensor, history: Tensor) -> Tuple[Tensor, Tensor]:\n";
+  g.line("n = obs.size(0)");
+  if (visual->features) {
+    g.line("x = rgb.permute([0, 3, 1, 2]).contiguous()");
+    g.sequential("x", visual->features);
+    g.line(visual->grid ? "e = torch.adaptive_avg_pool2d(x, [2, 2]).flatten(1)" : "e = x.mean([2, 3])");
+    g.linear("e", *visual->fc);
+  } else {
+    g.line("e = torch.zeros([n, " + std::to_string(emb) + "], dtype=obs.dtype)");
+  }
+  g.line("h = torch.cat([history[:, 1:], torch.cat([obs, e], 1).unsqueeze(1)], 1)");
+  if (use_cenet) {
+    g.line("z = h.reshape([n, " + std::to_string(hist * D) + "])");
+    g.mlp("z", *cenet->encoder);
+    g.linear("z", *cenet->mu_head);
+    g.line("z = z.clamp(-1000.0, 1000.0)");
+  } else {
+    g.line("z = torch.zeros([n, " + std::to_string(lat) + "], dtype=obs.dtype)");
+  }
+  g.line("a = torch.cat([obs, z, e], 1)");
+  if (rms) {
+    const std::string mean = g.param((*rms)->mean.to(torch::kFloat)), var = g.param((*rms)->var.to(torch::kFloat));
+    g.line("a = (a - " + mean + ") / torch.sqrt(" + var + " + 1e-05)");
+  }
+  g.mlp("a", *actor->mlp);
+  g.line("return torch.tanh(a), h");
+  g.code += "def initial_history(self, n: int) -> Tensor:\n";
+  g.line("return torch.zeros([n, " + std::to_string(hist) + ", " + std::to_string(D) + "])");
+  std::ostringstream contract;
+  contract << "gradnav policy. forward(obs [N," << obs_dim << "] float32 raw o_t = [h, q_WB wxyz, v_W, u_t, u_{t-1}], "
+           << "rgb [N,H,W,3] float32 in [0,1] (backbone " << visual->backbone_name << "), history [N," << hist << ","
+           << D << "] = last " << hist << " [o, e] oldest first, zeros at an episode start) -> (action [N,4] in "
+           << "[-1,1] = (roll, pitch, yaw rate, thrust) before the trainer's low-pass filter, new history). "
+           << "e in R^" << emb << ", z in R^" << lat << (use_cenet ? " (CENet mean)" : " (zeros: CENet off)")
+           << (rms ? ", inputs normalized with the stored running mean/std." : ", no normalization.");
+  m.register_attribute("contract", c10::StringType::get(), contract.str());
+  for (const auto& p : m.parameters()) p.set_requires_grad(false);
+  try {
+    m.define(g.code);
+  } catch (const std::exception& e) {
+    throw Error("export: TorchScript compilation failed (" + std::string(e.what()).substr(0, 300) + ")");
+  }
+  const std::string tmp = path + ".tmp";
+  try {
+    m.save(tmp);
+  } catch (const std::exception& e) {
+    throw Error(path + ": cannot write the TorchScript policy (" + std::string(e.what()).substr(0, 200) + ")");
+  }
+  std::filesystem::rename(tmp, path);
 }
 
 int64_t num_parameters(nn::Module& m) {

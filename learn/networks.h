@@ -7,8 +7,9 @@
 //   CENet       beta-VAE (Sec. III-B.4, reference §7.4): encoder over a history [N, H, D] (H = 5 steps of
 //               [o_t, e_t], D = 16 + 24, oldest first) -> 256-256-256 -> (mu, logvar) [N, 16]; decoder 32-64-128-256
 //               -> o_{t+1} [N, 16]. Loss = MSE(recon, o_{t+1}) + beta KL(q(z|H) || N(0, I)), mean over samples.
-//   VisualEncoder  frozen conv backbone -> global average pool -> 512 -> frozen Linear -> e [N, 24]; input rgb
-//               [N, H, W, 3] in [0, 1]. Backbones: "small_cnn" (4 stride-2 convs, CPU-sized, frozen random) and
+//   VisualEncoder  frozen conv backbone -> average pool -> 512 -> frozen Linear -> e [N, 24]; input rgb
+//               [N, H, W, 3] in [0, 1]. Backbones: "small_cnn" (4 stride-2 convs, CPU-sized, frozen random, pooled
+//               to a 2 x 2 grid of 128 channels), "small_cnn_global" (512 channels, global average) and
 //               "squeezenet" (SqueezeNet 1.1 features; weights from a TorchScript file with torchvision's
 //               parameter names, e.g. features.3.squeeze.weight). No gradient reaches the pixels or the
 //               encoder (DESIGN §4).
@@ -70,11 +71,12 @@ TORCH_MODULE(CENet);
 
 // SqueezeNet 1.1 `features` (torchvision layout and parameter names): 3 -> 512 channels.
 torch::nn::Sequential squeezenet11_features();
-// A CPU-sized backbone: 4 convs (5x5 s2, 3x3 s2 x3) with ReLU, 3 -> 32 -> 64 -> 128 -> 512 channels.
-torch::nn::Sequential small_cnn_features();
+// A CPU-sized backbone: 4 convs (5x5 s2, 3x3 s2 x3) with ReLU, 3 -> 32 -> 64 -> 128 -> 128 channels pooled to a
+// 2 x 2 grid (grid = true, "small_cnn") or -> 512 channels averaged globally ("small_cnn_global").
+torch::nn::Sequential small_cnn_features(bool grid = true);
 
 struct VisualEncoderImpl : torch::nn::Module {
-  // backbone: "small_cnn" | "squeezenet" | "none" (e = 0, for state-only tasks).
+  // backbone: "small_cnn" | "small_cnn_global" | "squeezenet" | "none" (e = 0, for state-only tasks).
   VisualEncoderImpl(const std::string& backbone, int64_t embedding_dim);
   torch::Tensor forward(const torch::Tensor& rgb_nhwc);  // [N, H, W, 3] -> [N, embedding_dim], no grad
   // Copies parameters from a TorchScript file whose named parameters include `features.*` with the backbone's
@@ -82,6 +84,7 @@ struct VisualEncoderImpl : torch::nn::Module {
   void load_backbone(const std::string& torchscript_path);
   std::string backbone_name;
   int64_t embedding_dim;
+  bool grid = false;  // 2 x 2 average pooling instead of global
   torch::nn::Sequential features{nullptr};
   torch::nn::Linear fc{nullptr};
 };
@@ -96,6 +99,23 @@ struct RunningMeanStdImpl : torch::nn::Module {
   torch::Tensor mean, var, count;  // [dim], [dim], [1] (float64)
 };
 TORCH_MODULE(RunningMeanStd);
+
+// The deterministic policy step (evaluation and export share it): f = [o, e(rgb)], history <- push(history, f)
+// (oldest dropped), z = CENet mu(history) (zeros when use_cenet is false), a = tanh(actor mu(norm([o, z, e]))).
+// obs [N, obs_dim] raw; rgb [N, H, W, 3] in [0, 1] or undefined (e = 0); history [N, H, obs_dim + e_dim].
+// rms may be null (no normalization). Returns a [N, 4] in [-1, 1], before the trainer's low-pass filter.
+torch::Tensor policy_act(Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms, bool use_cenet,
+                         const torch::Tensor& obs, const torch::Tensor& rgb, torch::Tensor& history);
+
+// Writes the policy (visual encoder + CENet + actor + normalizer) as one TorchScript module, loadable with
+// torch.jit.load (Python) or torch::jit::load (C++):
+//   forward(obs: Tensor[N, obs_dim] float32, rgb: Tensor[N, H, W, 3] float32 in [0, 1], history: Tensor[N, H, D])
+//       -> (action Tensor[N, 4] in [-1, 1], new_history Tensor[N, H, D])    exactly policy_act above
+//   initial_history(n: int) -> Tensor[n, H, D] of zeros (a new episode)
+//   attribute `contract` (str): this contract with the dimensions filled in.
+// Supported backbones: small_cnn, squeezenet, none (rgb is then ignored). Throws gradnav::Error on write failure.
+void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms,
+                   bool use_cenet, int64_t obs_dim);
 
 // Parameter count of a module (tests, logs).
 int64_t num_parameters(torch::nn::Module& m);

@@ -325,14 +325,13 @@ EpochStats ShacTrainer::train_epoch() {
 }
 
 torch::Tensor ShacTrainer::act_eval(const sim::Observation& obs, torch::Tensor& history) {
-  torch::NoGradGuard ng;
-  torch::Tensor e;
-  const torch::Tensor f = step_features(obs, &e);
-  history = push(history, f);
-  const int64_t n = obs.obs.size(0);
-  const torch::Tensor z = cfg_.cenet_enabled ? cenet_->forward(history, false).z : torch::zeros({n, int64_t(cfg_.latent)});
-  const torch::Tensor xa = torch::cat({obs.obs.to(torch::kFloat), z, e}, 1);
-  return actor_->act(cfg_.obs_rms ? rms_actor_->normalize(xa) : xa, false);
+  return policy_act(actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled, obs.obs, obs.rgb,
+                    history);
+}
+
+void ShacTrainer::export_policy(const std::string& path) {
+  learn::export_policy(path, actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled,
+                       obs_dim_);
 }
 
 // ------------------------------------------------------------------------------------------------ checkpoints

@@ -71,6 +71,8 @@ class ShacTrainer {
   // (evaluation: call reset_history for envs that start a new episode). Returns [N, 4] in [-1, 1].
   torch::Tensor act_eval(const sim::Observation& obs, torch::Tensor& history);
   torch::Tensor new_history(int64_t n) const;
+  // The policy as one TorchScript module (learn/networks.h export_policy has the contract).
+  void export_policy(const std::string& path);
 
   // Atomic write (temp file + rename). `config_text` (the YAML the run was made from) is stored too.
   void save(const std::string& path) const;

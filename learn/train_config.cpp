@@ -83,8 +83,9 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
     const yaml::Reader r = root.child("visual");
     r.check_keys({"backbone", "weights", "embedding"});
     c.backbone = r.get("backbone", c.backbone);
-    if (c.backbone != "small_cnn" && c.backbone != "squeezenet" && c.backbone != "none")
-      r.child("backbone").fail("expected small_cnn, squeezenet or none, got '" + c.backbone + "'");
+    if (c.backbone != "small_cnn" && c.backbone != "small_cnn_global" && c.backbone != "squeezenet" &&
+        c.backbone != "none")
+      r.child("backbone").fail("expected small_cnn, small_cnn_global, squeezenet or none, got '" + c.backbone + "'");
     if (r.has("weights")) {
       c.backbone_weights = r.child("weights").as_string();
       namespace fs = std::filesystem;

@@ -3,8 +3,8 @@
 # (frozen random, as the authors' visual pathway). paper.yaml has the paper's full table. learn/train_config.h
 # documents every key.
 seed: 1
-num_threads: 2
-max_epochs: 150
+num_threads: 1               # LibTorch intra-op threads; 2 was 10x slower on the shared 2-core machine (small ops)
+max_epochs: 200
 horizon: 32
 gamma: 0.99
 lambda: 0.95

@@ -325,3 +325,32 @@ TEST_CASE("checkpoint round trip and identical resume", "[learn]") {
   CHECK_THROWS_WITH(d.load(path), Catch::Contains("ckpt.pt"));
   CHECK_THROWS_WITH(d.load(dir + "/none.pt"), Catch::Contains("not found"));
 }
+
+TEST_CASE("export: one TorchScript module (encoder + CENet + actor + normalizer) reproduces the C++ actions", "[learn]") {
+  const std::string dir = temp_dir("export");
+  for (const std::string backbone : {"small_cnn", "small_cnn_global", "squeezenet"}) {
+    torch::manual_seed(7);
+    Actor actor(16 + 16 + 24, U{64, 32}, 4, -1.0);
+    CENet cenet(5, 16 + 24, 16, 16, U{32, 32}, U{16, 32});
+    VisualEncoder visual(backbone, 24);
+    RunningMeanStd rms(16 + 16 + 24);
+    rms->update(torch::randn({50, 56}) * 3 + 1);
+    const std::string path = dir + "/policy_" + backbone + ".pt";
+    export_policy(path, actor, cenet, visual, rms.get() ? &rms : nullptr, true, 16);
+    torch::jit::Module m = torch::jit::load(path);
+    CHECK(m.attr("contract").toStringRef().find("obs [N,16]") != std::string::npos);
+    torch::Tensor h_cpp = torch::zeros({3, 5, 40});
+    torch::Tensor h_ts = m.run_method("initial_history", 3).toTensor();
+    REQUIRE(h_ts.sizes() == h_cpp.sizes());
+    for (int step = 0; step < 3; ++step) {
+      const torch::Tensor obs = torch::randn({3, 16}), rgb = torch::rand({3, 36, 64, 3});
+      const torch::Tensor a_cpp = policy_act(actor, cenet, visual, &rms, true, obs, rgb, h_cpp);
+      const auto out = m.forward({obs, rgb, h_ts}).toTuple();
+      const torch::Tensor a_ts = out->elements()[0].toTensor();
+      h_ts = out->elements()[1].toTensor();
+      INFO(backbone << " step " << step << ": max |a_cpp - a_ts| = " << (a_cpp - a_ts).abs().max().item<float>());
+      CHECK(torch::allclose(a_cpp, a_ts, 1e-4, 1e-5));
+      CHECK(torch::allclose(h_cpp, h_ts, 1e-4, 1e-5));
+    }
+  }
+}
