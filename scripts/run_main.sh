@@ -17,4 +17,10 @@ if "$BIN" plan --help >/dev/null 2>&1; then
   "$BIN" scene validate --scene "scenes/$SCENE.yaml"
   "$BIN" plan --scene "scenes/$SCENE.yaml" -o "$OUT/reference.csv" --figure "$OUT/reference.png"
 fi
+if "$BIN" train --help >/dev/null 2>&1; then
+  # GRaD-Nav: train with the CPU-sized default config (scene long_traj_mid), then the paper's evaluation.
+  "$BIN" train --config experiments/configs/default.yaml -o "$OUT/train"
+  "$BIN" eval --checkpoint "$OUT/train/checkpoints/final.pt" -o "$OUT/eval"
+  echo "GRaD-Nav report: $OUT/eval/eval.md (figures beside it; policy $OUT/train/policy.pt)"
+fi
 echo "main job done: see $OUT/"
