@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Crash-safety check (issue 8): kills `gradnav train` with SIGKILL at random moments, resumes it from
+# checkpoints/last.pt each time, and checks that the finished run's metrics CSV equals an uninterrupted run's
+# (every column but the wall-clock ones, seconds and fps) and that every checkpoint left behind loads.
+#   scripts/kill_resume.sh [kills, default 10] [epochs, default 40]
+# Env: GRADNAV_BUILD_DIR (default build): uses <dir>/experiments/gradnav. The task is the state-only hover task
+# with small networks (~0.3 s per epoch), so the whole check takes about a minute.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+KILLS=${1:-10}
+EPOCHS=${2:-40}
+BIN_SRC=${GRADNAV_BUILD_DIR:-build}/experiments/gradnav
+[ -x "$BIN_SRC" ] || { echo "[kill_resume] $BIN_SRC not built" >&2; exit 2; }
+tmp=$(mktemp -d /tmp/gradnav_kill_resume.XXXXXX)
+trap 'rm -rf "$tmp"' EXIT
+BIN="$tmp/gradnav"
+cp "$BIN_SRC" "$BIN"  # a private copy: a rebuild of the build tree during the run cannot swap it
+cat > "$tmp/hover.yaml" <<'YAML'
+task: hover
+seed: 3
+num_threads: 1
+horizon: 16
+save_interval: 0
+actor: {units: [32, 32], lr: 2e-3}
+critic: {units: [32, 32], lr: 2e-3, iterations: 2, num_batch: 2}
+cenet: {encoder_units: [32], decoder_units: [32], latent: 4, lr: 1e-3}
+optim: {lr_schedule: constant}
+hover: {num_envs: 16, episode_length: 60, seed: 5}
+YAML
+train() { "$BIN" train --config "$tmp/hover.yaml" --epochs "$EPOCHS" -q "$@"; }
+
+start=$(date +%s.%N)
+train -o "$tmp/ref" >/dev/null
+T=$(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
+echo "[kill_resume] uninterrupted run: $EPOCHS epochs in $T s"
+# Kill delays uniform in [0.2 s, 2 T / kills]: on average the kills spread over the run, landing in start-up,
+# mid-epoch and checkpoint writes alike.
+MAX_DELAY=$(awk -v t="$T" -v k="$KILLS" 'BEGIN { printf "%.2f", 2 * t / k }')
+
+run="$tmp/run"
+survived=0
+resumed_at=()
+RANDOM=${GRADNAV_KILL_SEED:-1}
+for k in $(seq 1 "$KILLS"); do
+  args=(-o "$run")
+  [ -f "$run/checkpoints/last.pt" ] && args+=(--resume "$run/checkpoints/last.pt")
+  # The binary itself in the background (not a shell function, whose $! would be a subshell that SIGKILL
+  # removes while gradnav keeps running).
+  "$BIN" train --config "$tmp/hover.yaml" --epochs "$EPOCHS" -q "${args[@]}" > "$tmp/out_$k.txt" 2>&1 &
+  pid=$!
+  sleep "$(awk -v s="$RANDOM" -v m="$MAX_DELAY" 'BEGIN { srand(s); printf "%.2f", 0.2 + rand() * (m - 0.2) }')"
+  if kill -9 "$pid" 2>/dev/null; then
+    survived=$((survived + 1))
+  fi
+  wait "$pid" 2>/dev/null || true
+  # Progress when killed: the last epoch row in metrics.csv (rows past the checkpoint are dropped on resume).
+  at=$(tail -n 1 "$run/metrics.csv" 2>/dev/null | cut -d, -f1 || true)
+  [[ "$at" =~ ^[0-9]+$ ]] || at=0
+  resumed_at+=("$at")
+  # Whatever the kill interrupted, the checkpoint on disk is complete (written to a temp file, then renamed).
+  if [ -f "$run/checkpoints/last.pt" ]; then
+    "$BIN" train --config "$tmp/hover.yaml" --epochs 1 -q -o "$tmp/probe" --resume "$run/checkpoints/last.pt" \
+      >/dev/null 2>"$tmp/probe_err.txt" || { echo "[kill_resume] kill $k left an unreadable last.pt:"; cat "$tmp/probe_err.txt"; exit 1; }
+  fi
+done
+pgrep -f "$tmp/gradnav" >/dev/null && { echo "[kill_resume] a killed run is still alive" >&2; exit 1; }
+args=(-o "$run")
+[ -f "$run/checkpoints/last.pt" ] && args+=(--resume "$run/checkpoints/last.pt")
+train "${args[@]}" > "$tmp/out_final.txt"
+echo "[kill_resume] $survived kills (SIGKILL) survived; epochs reached at each kill: ${resumed_at[*]}"
+
+strip() { cut -d, -f1-14 "$1"; }  # drop seconds, fps
+if cmp -s <(strip "$tmp/ref/metrics.csv") <(strip "$run/metrics.csv"); then
+  echo "[kill_resume] metrics.csv ($(($(wc -l < "$run/metrics.csv") - 1)) epochs) identical to the uninterrupted run"
+else
+  echo "[kill_resume] metrics.csv DIFFERS from the uninterrupted run:"
+  diff <(strip "$tmp/ref/metrics.csv") <(strip "$run/metrics.csv") | head -10
+  exit 1
+fi
+ls "$run/checkpoints"/*.tmp >/dev/null 2>&1 && echo "[kill_resume] note: a stale checkpoint temp file remains (harmless)"
+exit 0
