@@ -11,5 +11,6 @@ void register_scene_commands(CLI::App& app);   // scene make | info | validate
 void register_render_commands(CLI::App& app);  // render
 void register_plan_commands(CLI::App& app);    // plan
 void register_learn_commands(CLI::App& app);   // train | eval
+void register_experiment_commands(CLI::App& app);  // experiment algorithms
 
 }  // namespace gradnav::cli

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
 #endif
 #ifdef GRADNAV_HAVE_LEARN
   gradnav::cli::register_learn_commands(app);
+  gradnav::cli::register_experiment_commands(app);
 #endif
   try {
     app.parse(argc, argv);

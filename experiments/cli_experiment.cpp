@@ -1,0 +1,469 @@
+// gradnav experiment algorithms: the paper's training-efficiency benchmark (Sec. IV-A, algorithm-benchmark figure).
+// Trains GRaD-Nav (learn/shac.h), BPTT (learn/bptt.h) and PPO (learn/ppo.h) under the same sample budget (env steps)
+// and writes <out>/metrics.csv, reward_vs_steps.png, reward_vs_time.png, table.md, table.csv and the configs used.
+//   --budget small (default): the state-only hover task (learn/hover_env.h, no rendering), 32 envs each, 2e5 env
+//            steps per algorithm - about 13 minutes on the shared 2-core CPU. The navigation scene costs ~1 ms of rendering per env
+//            step here, which would put even a small nav budget at hours.
+//   --budget paper: the navigation task on --scene with the paper's table (experiments/configs/paper.yaml, bptt.yaml,
+//            ppo.yaml) and 1e7 env steps per algorithm (the paper's PPO horizon) - GPU-scale, not for this machine.
+// Reward levels for the table: fractions of the way from the lowest first reading to the best final mean return of
+// any algorithm (mean return = mean over the last 100 finished training episodes).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "experiments/commands.h"
+#include "learn/bptt.h"
+#include "learn/hover_env.h"
+#include "learn/ppo.h"
+#include "learn/shac.h"
+#include "learn/train_config.h"
+#include "render/error.h"
+
+namespace gradnav::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+using learn::EpochStats;
+using learn::TrainConfig;
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Error(path + ": cannot read");
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f) throw Error(path + ": cannot write");
+  f << text;
+}
+
+std::unique_ptr<learn::TrainEnv> make_env(const TrainConfig& cfg) {
+  if (cfg.task == "hover") return std::make_unique<learn::HoverEnv>(cfg.hover);
+  return std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
+}
+
+// The small budget: the hover task, the paper's networks, CPU-sized learning rates (as experiments/configs/
+// default.yaml), one set of shared keys so only the algorithm differs.
+const char* kSmallCommon = R"(task: hover
+seed: 1
+num_threads: 1
+gamma: 0.99
+lambda: 0.95
+lpf: 0.5
+obs_rms: true
+actor: {units: [512, 256, 128], lr: 1.0e-3, log_std_init: -1.0}
+critic: {units: [512, 256, 128], lr: 1.0e-3, iterations: 8, num_batch: 4, target_alpha: 0.2}
+cenet: {enabled: true, history: 5, latent: 16, encoder_units: [256, 256, 256], decoder_units: [32, 64, 128, 256],
+        kl_weight: 1.0, lr: 5.0e-4, weight_decay: 1.0e-2, iterations: 1}
+optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
+eval: {num_envs: 32, seed: 1000}
+hover: {num_envs: 32, episode_length: 100, seed: 1}
+)";
+
+struct Row {
+  int iteration = 0;
+  int64_t steps = 0;
+  double wall = 0, ret = 0, success = 0, step_reward = 0;
+  int episodes = 0;
+};
+
+struct Algo {
+  std::string key, label;
+  cv::Scalar color;
+  std::string config_text, config_file;
+  std::vector<Row> rows;
+  int64_t per_update = 0;
+  int envs = 0, horizon = 0;
+  int eval_success = 0, eval_n = 0;
+  double eval_return = 0;
+};
+
+// Deterministic evaluation: each env's first episode with the policy's mean action and the training LPF.
+void evaluate(TrainConfig cfg, Algo& algo, const std::function<torch::Tensor(const sim::Observation&, torch::Tensor&)>& act,
+              const std::function<torch::Tensor(int64_t)>& new_history) {
+  cfg.hover.num_envs = cfg.eval_num_envs;
+  cfg.hover.seed = cfg.eval_seed;
+  cfg.env.num_envs = cfg.eval_num_envs;
+  cfg.env.seed = cfg.eval_seed;
+  std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
+  const int64_t n = env->num_envs();
+  const int length = cfg.task == "hover" ? cfg.hover.episode_length : cfg.env.episode_length;
+  torch::NoGradGuard ng;
+  sim::Observation obs = env->reset();
+  torch::Tensor hist = new_history(n), prev = torch::zeros({n, 4});
+  torch::Tensor fresh = torch::ones({n}, torch::kBool);
+  std::vector<int> seen(n, 0);
+  int finished = 0, success = 0;
+  double ret = 0;
+  for (int t = 0; t < length + 1 && finished < n; ++t) {
+    const torch::Tensor a = act(obs, hist);
+    const torch::Tensor a_f = cfg.lpf >= 1.0 ? a : torch::where(fresh.unsqueeze(1), a, cfg.lpf * a + (1 - cfg.lpf) * prev);
+    sim::StepResult r = env->step(a_f);
+    prev = a_f;
+    fresh = r.terminated.logical_or(r.truncated);
+    for (const sim::EpisodeSummary& s : r.finished) {
+      if (seen[s.env]) continue;
+      seen[s.env] = 1;
+      ++finished;
+      success += s.success;
+      ret += s.episode_return;
+    }
+    hist = torch::where(fresh.view({n, 1, 1}), torch::zeros_like(hist), hist);
+    obs = r.next;
+  }
+  algo.eval_success = success;
+  algo.eval_n = int(n);
+  algo.eval_return = finished ? ret / finished : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::string fmt_g(double v) {
+  if (!std::isfinite(v)) return "--";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+std::string fmt_steps(double v) {
+  if (!std::isfinite(v)) return "not reached";
+  char b[32];
+  if (v >= 1e6) std::snprintf(b, sizeof b, "%.2fM", v / 1e6);
+  else if (v >= 1e3) std::snprintf(b, sizeof b, "%.0fk", v / 1e3);
+  else std::snprintf(b, sizeof b, "%.0f", v);
+  return b;
+}
+
+// A line plot of mean return against x (env steps or seconds), one line per algorithm, with a legend.
+void plot(const std::string& path, const std::string& title, const std::string& xlabel, const std::vector<Algo>& algos,
+          bool by_time, const std::vector<double>& levels) {
+  const int W = 900, H = 500, L = 80, R = 30, T = 40, B = 60;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  double x1 = 0, y0 = 1e300, y1 = -1e300;
+  for (const Algo& a : algos)
+    for (const Row& r : a.rows) {
+      x1 = std::max(x1, by_time ? r.wall : double(r.steps));
+      if (std::isfinite(r.ret)) y0 = std::min(y0, r.ret), y1 = std::max(y1, r.ret);
+    }
+  if (!(y1 > y0)) y0 = 0, y1 = 1;
+  const double pad = 0.05 * (y1 - y0);
+  y0 -= pad, y1 += pad;
+  x1 = std::max(x1, 1e-9);
+  auto X = [&](double x) { return L + int(x / x1 * (W - L - R)); };
+  auto Y = [&](double y) { return H - B - int((y - y0) / (y1 - y0) * (H - T - B)); };
+  const auto put = [&](const std::string& s, cv::Point p, cv::Scalar c, double scale = 0.45) {
+    cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, c, 1, cv::LINE_AA);
+  };
+  cv::rectangle(img, cv::Point(L, T), cv::Point(W - R, H - B), cv::Scalar(0, 0, 0));
+  for (int k = 0; k <= 5; ++k) {
+    const double x = x1 * k / 5, y = y0 + (y1 - y0) * k / 5;
+    cv::line(img, {X(x), H - B}, {X(x), H - B + 5}, cv::Scalar(0, 0, 0));
+    put(by_time ? fmt_g(x) : fmt_steps(x), {X(x) - 15, H - B + 20}, cv::Scalar(0, 0, 0));
+    cv::line(img, {L - 5, Y(y)}, {L, Y(y)}, cv::Scalar(0, 0, 0));
+    cv::line(img, {L + 1, Y(y)}, {W - R - 1, Y(y)}, cv::Scalar(235, 235, 235));
+    put(fmt_g(y), {5, Y(y) + 5}, cv::Scalar(0, 0, 0));
+  }
+  for (double lv : levels)
+    if (lv > y0 && lv < y1)
+      for (int x = L; x < W - R; x += 8) cv::line(img, {x, Y(lv)}, {x + 4, Y(lv)}, cv::Scalar(150, 150, 150));
+  for (const Algo& a : algos) {
+    cv::Point prev(-1, -1);
+    for (const Row& r : a.rows) {
+      if (!std::isfinite(r.ret)) continue;
+      const cv::Point p(X(by_time ? r.wall : double(r.steps)), Y(r.ret));
+      if (prev.x >= 0) cv::line(img, prev, p, a.color, 2, cv::LINE_AA);
+      prev = p;
+    }
+  }
+  // Legend in a box at the lower right (curves rise towards the upper right).
+  const int lw = 185, lh = 22 * int(algos.size()) + 8, lx = W - R - lw - 8, ly = H - B - lh - 8;
+  cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + lw, ly + lh), cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + lw, ly + lh), cv::Scalar(120, 120, 120));
+  int legend_y = ly + 20;
+  for (const Algo& a : algos) {
+    cv::line(img, {lx + 8, legend_y - 4}, {lx + 38, legend_y - 4}, a.color, 3, cv::LINE_AA);
+    put(a.label, {lx + 46, legend_y}, cv::Scalar(0, 0, 0), 0.5);
+    legend_y += 22;
+  }
+  put(title, {L, 25}, cv::Scalar(0, 0, 0), 0.55);
+  put(xlabel, {W / 2 - 60, H - 15}, cv::Scalar(0, 0, 0), 0.5);
+  put("mean episode return (last 100)", {L + 5, T + 15}, cv::Scalar(90, 90, 90), 0.42);
+  cv::imwrite(path, img);
+}
+
+void register_algorithms(CLI::App& parent) {
+  struct Args {
+    std::string budget = "small", scene = "long_traj_mid", task, out, only = "shac,bptt,ppo";
+    double samples = 0;
+    std::string shac_config, bptt_config, ppo_config;
+    bool replot = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* cmd = parent.add_subcommand(
+      "algorithms", "GRaD-Nav vs BPTT vs PPO under one sample budget (paper Sec. IV-A): curves and a table");
+  cmd->add_option("--budget", a->budget, "small (hover task, 2e5 steps each, ~13 min) | paper (nav, 1e7 steps)")
+      ->check(CLI::IsMember({"small", "paper"}));
+  cmd->add_option("--scene", a->scene, "Navigation scene (task nav)");
+  cmd->add_option("--task", a->task, "hover | nav (default: hover for small, nav for paper)")
+      ->check(CLI::IsMember({"hover", "nav"}));
+  cmd->add_option("--samples", a->samples, "Env steps per algorithm (overrides the budget's)");
+  cmd->add_option("--only", a->only, "Comma-separated subset of shac,bptt,ppo");
+  cmd->add_option("--shac-config", a->shac_config, "GRaD-Nav config YAML (default: the budget's)");
+  cmd->add_option("--bptt-config", a->bptt_config, "BPTT config YAML (default: the budget's)");
+  cmd->add_option("--ppo-config", a->ppo_config, "PPO config YAML (default: the budget's)");
+  cmd->add_option("-o,--out", a->out, "Run folder (default results/algorithms/<budget>_<task>)");
+  cmd->add_flag("--replot", a->replot, "No training: redraw the figures and tables from <out>/metrics.csv, eval.csv");
+  cmd->callback([a] {
+    const bool small = a->budget == "small";
+    const std::string task = a->task.empty() ? (small ? "hover" : "nav") : a->task;
+    const double samples = a->samples > 0 ? a->samples : (small ? 2e5 : 1e7);
+    const std::string out = a->out.empty() ? "results/algorithms/" + a->budget + "_" + task : a->out;
+    fs::create_directories(out);
+    std::vector<Algo> algos;
+    auto add = [&](const std::string& key, const std::string& label, cv::Scalar color, const std::string& file,
+                   const std::string& small_text, const std::string& paper_file) {
+      if (("," + a->only + ",").find("," + key + ",") == std::string::npos) return;
+      Algo al;
+      al.key = key, al.label = label, al.color = color;
+      const std::string f = !file.empty() ? file : (small && task == "hover" ? "" : paper_file);
+      if (f.empty()) {
+        al.config_text = small_text;
+        al.config_file = out + "/config_" + key + ".yaml";
+      } else {
+        al.config_text = read_text(f);
+        al.config_file = f;
+      }
+      algos.push_back(al);
+    };
+    const std::string common = kSmallCommon;
+    add("shac", "GRaD-Nav (SHAC)", cv::Scalar(200, 80, 0), a->shac_config, common + "horizon: 32\n",
+        "experiments/configs/paper.yaml");
+    add("bptt", "BPTT", cv::Scalar(0, 140, 0), a->bptt_config, common + "horizon: 100\n", "experiments/configs/bptt.yaml");
+    add("ppo", "PPO", cv::Scalar(0, 0, 210), a->ppo_config,
+        common + "horizon: 32\nppo: {clip: 0.1, entropy_coef: 1.0e-3, value_coef: 0.5, epochs: 5, minibatches: 4}\n",
+        "experiments/configs/ppo.yaml");
+    if (algos.empty()) throw Error("--only '" + a->only + "': expected a subset of shac,bptt,ppo");
+
+    std::ofstream csv;
+    if (!a->replot) {
+      csv.open(out + "/metrics.csv");
+      csv << "algorithm,iteration,env_steps,wall_s,mean_return,success_rate,mean_step_reward,episodes\n";
+    }
+    for (Algo& al : algos) {
+      learn::PpoConfig pc = learn::PpoConfig::parse(al.config_text, al.config_file);
+      TrainConfig& cfg = pc.train;
+      if (cfg.task != task) throw Error(al.config_file + ": task is '" + cfg.task + "', the run uses '" + task + "'");
+      if (task == "nav") cfg.env.scene = a->scene;
+      al.envs = cfg.task == "hover" ? cfg.hover.num_envs : cfg.env.num_envs;
+      al.horizon = cfg.horizon;
+      al.per_update = int64_t(al.envs) * al.horizon;
+      cfg.max_epochs = std::max<int>(1, int(std::ceil(samples / double(al.per_update))));
+      if (a->replot) continue;
+      write_text(out + "/config_" + al.key + ".yaml", al.config_text + "\n# experiment: max_epochs: " +
+                                                          std::to_string(cfg.max_epochs) + "\n");
+      std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
+      std::function<EpochStats()> update;
+      std::function<torch::Tensor(const sim::Observation&, torch::Tensor&)> act;
+      std::function<torch::Tensor(int64_t)> hist;
+      std::unique_ptr<learn::ShacTrainer> shac;
+      std::unique_ptr<learn::BpttTrainer> bptt;
+      std::unique_ptr<learn::PpoTrainer> ppo;
+      if (al.key == "shac") {
+        if (al.config_text.find("ppo:") != std::string::npos) throw Error(al.config_file + ": a ppo section in a GRaD-Nav config");
+        shac = std::make_unique<learn::ShacTrainer>(cfg, *env);
+        update = [&] { return shac->train_epoch(); };
+        act = [&](const sim::Observation& o, torch::Tensor& h) { return shac->act_eval(o, h); };
+        hist = [&](int64_t n) { return shac->new_history(n); };
+      } else if (al.key == "bptt") {
+        bptt = std::make_unique<learn::BpttTrainer>(cfg, *env);
+        update = [&] { return bptt->train_epoch(); };
+        act = [&](const sim::Observation& o, torch::Tensor& h) { return bptt->act_eval(o, h); };
+        hist = [&](int64_t n) { return bptt->new_history(n); };
+      } else {
+        ppo = std::make_unique<learn::PpoTrainer>(pc, *env);
+        update = [&] { return ppo->train_iteration().base; };
+        act = [&](const sim::Observation& o, torch::Tensor& h) { return ppo->act_eval(o, h); };
+        hist = [&](int64_t n) { return ppo->new_history(n); };
+      }
+      std::printf("%s: %d envs x horizon %d = %lld env steps per update, %d updates\n", al.label.c_str(), al.envs,
+                  al.horizon, (long long)al.per_update, cfg.max_epochs);
+      std::fflush(stdout);
+      double wall = 0;
+      for (int it = 1; it <= cfg.max_epochs; ++it) {
+        const EpochStats st = update();
+        wall += st.seconds;
+        Row r;
+        r.iteration = it;
+        r.steps = int64_t(it) * al.per_update;
+        r.wall = wall;
+        r.ret = st.mean_return;
+        r.success = st.success_rate;
+        r.step_reward = st.mean_step_reward;
+        r.episodes = st.episodes;
+        al.rows.push_back(r);
+        char b[256];
+        std::snprintf(b, sizeof b, "%s,%d,%lld,%.3f,%.6g,%.4g,%.6g,%d\n", al.key.c_str(), it, (long long)r.steps, wall,
+                      r.ret, r.success, r.step_reward, r.episodes);
+        csv << b;
+        csv.flush();
+        if (it % std::max(1, cfg.max_epochs / 10) == 0 || it == cfg.max_epochs)
+          std::printf("  %s %d/%d | %s steps | %.0f s | mean return %.1f | success %.2f\n", al.key.c_str(), it,
+                      cfg.max_epochs, fmt_steps(double(r.steps)).c_str(), wall, r.ret, r.success),
+              std::fflush(stdout);
+      }
+      evaluate(cfg, al, act, hist);
+      std::printf("  %s: deterministic evaluation success %d/%d, return %.1f\n", al.key.c_str(), al.eval_success,
+                  al.eval_n, al.eval_return);
+      std::ofstream ev(out + "/eval.csv", al.key == algos.front().key ? std::ios::trunc : std::ios::app);
+      if (al.key == algos.front().key) ev << "algorithm,success,envs,mean_return\n";
+      ev << al.key << "," << al.eval_success << "," << al.eval_n << "," << al.eval_return << "\n";
+    }
+    if (a->replot) {
+      auto split = [](const std::string& line) {
+        std::vector<std::string> v;
+        std::stringstream ss(line);
+        std::string c;
+        while (std::getline(ss, c, ',')) v.push_back(c);
+        return v;
+      };
+      auto find = [&](const std::string& key) -> Algo* {
+        for (Algo& al : algos)
+          if (al.key == key) return &al;
+        return nullptr;
+      };
+      std::ifstream m(out + "/metrics.csv"), e(out + "/eval.csv");
+      if (!m || !e) throw Error(out + ": --replot needs metrics.csv and eval.csv from a finished run");
+      std::string line;
+      std::getline(m, line);
+      while (std::getline(m, line)) {
+        const std::vector<std::string> v = split(line);
+        Algo* al = v.size() >= 8 ? find(v[0]) : nullptr;
+        if (!al) continue;
+        Row r;
+        r.iteration = std::atoi(v[1].c_str());
+        r.steps = std::atoll(v[2].c_str());
+        r.wall = std::atof(v[3].c_str());
+        r.ret = v[4] == "nan" || v[4] == "-nan" ? std::numeric_limits<double>::quiet_NaN() : std::atof(v[4].c_str());
+        r.success = std::atof(v[5].c_str());
+        r.step_reward = std::atof(v[6].c_str());
+        r.episodes = std::atoi(v[7].c_str());
+        al->rows.push_back(r);
+      }
+      std::getline(e, line);
+      while (std::getline(e, line)) {
+        const std::vector<std::string> v = split(line);
+        if (Algo* al = v.size() >= 4 ? find(v[0]) : nullptr) {
+          al->eval_success = std::atoi(v[1].c_str());
+          al->eval_n = std::atoi(v[2].c_str());
+          al->eval_return = std::atof(v[3].c_str());
+        }
+      }
+      for (const Algo& al : algos)
+        if (al.rows.empty()) throw Error(out + "/metrics.csv: no rows for " + al.key);
+    }
+
+    // ---- reward levels: fractions between the lowest first reading and the best final return
+    double lo = 1e300, hi = -1e300;
+    for (const Algo& al : algos) {
+      for (const Row& r : al.rows)
+        if (std::isfinite(r.ret)) {
+          lo = std::min(lo, r.ret);
+          break;
+        }
+      if (!al.rows.empty() && std::isfinite(al.rows.back().ret)) hi = std::max(hi, al.rows.back().ret);
+    }
+    const std::vector<double> fracs{0.5, 0.75, 0.9};
+    std::vector<double> levels;
+    for (double f : fracs) levels.push_back(lo + f * (hi - lo));
+    auto reach = [](const Algo& al, double level, double* steps, double* wall) {
+      *steps = *wall = std::numeric_limits<double>::quiet_NaN();
+      for (const Row& r : al.rows)
+        if (std::isfinite(r.ret) && r.ret >= level) {
+          *steps = double(r.steps);
+          *wall = r.wall;
+          return;
+        }
+    };
+    std::ostringstream md, tc;
+    char b[512];
+    md << "# Training efficiency: GRaD-Nav vs BPTT vs PPO\n\n";
+    std::snprintf(b, sizeof b,
+                  "Budget `%s`, task `%s`%s, %s env steps per algorithm. Command: `gradnav experiment algorithms "
+                  "--budget %s%s`.\n\n",
+                  a->budget.c_str(), task.c_str(), task == "nav" ? (" on " + a->scene).c_str() : " (state only, no rendering)",
+                  fmt_steps(samples).c_str(), a->budget.c_str(),
+                  ((a->task.empty() ? std::string() : " --task " + task) +
+                   (a->samples > 0 ? " --samples " + fmt_g(a->samples) : std::string()))
+                      .c_str());
+    md << b;
+    md << "The algorithms train one after another, each from scratch with the same networks (actor/critic "
+          "512-256-128, CENet), seeds and environment; training time is wall-clock time of the updates (evaluation "
+          "excluded). Eval: deterministic policy, one episode per env, eval.num_envs envs with eval.seed.\n\n";
+    md << "| algorithm | envs x horizon | updates | env steps | training time (s) | final mean return | "
+          "eval success | eval return |\n|---|---|---|---|---|---|---|---|\n";
+    for (const Algo& al : algos) {
+      const Row& last = al.rows.back();
+      std::snprintf(b, sizeof b, "| %s | %d x %d | %d | %s | %.1f | %.1f | %d/%d | %.1f |\n", al.label.c_str(),
+                    al.envs, al.horizon, last.iteration, fmt_steps(double(last.steps)).c_str(), last.wall, last.ret,
+                    al.eval_success, al.eval_n, al.eval_return);
+      md << b;
+    }
+    md << "\nEnv steps and training time to first reach a reward level (mean return over the last 100 training "
+          "episodes; levels are fractions of the way from the lowest first reading, "
+       << fmt_g(lo) << ", to the best final return, " << fmt_g(hi) << "):\n\n| level | reward |";
+    tc << "level_fraction,level_reward,algorithm,env_steps,wall_s,final_return,eval_success,eval_envs\n";
+    for (const Algo& al : algos) md << " " << al.label << " steps | " << al.label << " time (s) |";
+    md << "\n|---|---|";
+    for (std::size_t k = 0; k < algos.size(); ++k) md << "---|---|";
+    md << "\n";
+    for (std::size_t l = 0; l < levels.size(); ++l) {
+      std::snprintf(b, sizeof b, "| %.0f%% | %.1f |", 100 * fracs[l], levels[l]);
+      md << b;
+      for (const Algo& al : algos) {
+        double s, w;
+        reach(al, levels[l], &s, &w);
+        md << " " << fmt_steps(s) << " | " << (std::isfinite(w) ? fmt_g(w) : "--") << " |";
+        std::snprintf(b, sizeof b, "%.2f,%.4g,%s,%.0f,%.3f,%.4g,%d,%d\n", fracs[l], levels[l], al.key.c_str(), s, w,
+                      al.rows.back().ret, al.eval_success, al.eval_n);
+        tc << b;
+      }
+      md << "\n";
+    }
+    write_text(out + "/table.md", md.str());
+    write_text(out + "/table.csv", tc.str());
+    const std::string what = task == "nav" ? "navigation, " + a->scene : std::string("hover task (state only)");
+    plot(out + "/reward_vs_steps.png", "Reward vs env steps: " + what, "env steps", algos, false, levels);
+    plot(out + "/reward_vs_time.png", "Reward vs wall-clock training time: " + what, "training time (s)", algos, true,
+         levels);
+    std::printf("%s", md.str().c_str());
+    std::printf("wrote %s/{metrics.csv,table.md,table.csv,reward_vs_steps.png,reward_vs_time.png}\n", out.c_str());
+  });
+}
+
+}  // namespace
+
+void register_experiment_commands(CLI::App& app) {
+  // Other experiment families may add to the same `experiment` command.
+  CLI::App* exp = nullptr;
+  for (CLI::App* s : app.get_subcommands([](CLI::App* c) { return c->get_name() == "experiment"; })) exp = s;
+  if (!exp) {
+    exp = app.add_subcommand("experiment", "Paper experiments (training-efficiency benchmark, ...)");
+    exp->require_subcommand(1);
+  }
+  register_algorithms(*exp);
+}
+
+}  // namespace gradnav::cli
