@@ -189,3 +189,25 @@ hover: {num_envs: 32, episode_length: 50, seed: 5}
   INFO("mean reward per step: first 3 epochs " << first << ", last 3 " << last);
   CHECK(last > first + 0.3);
 }
+
+TEST_CASE("paper-scale configs follow the paper's hyper-parameter table (BPTT and PPO columns)", "[learn]") {
+  const std::string dir = std::string(GRADNAV_TEST_DATA_DIR) + "/../../experiments/configs/";
+  const TrainConfig bptt = TrainConfig::load(dir + "bptt.yaml");
+  CHECK(bptt.env.num_envs == 32);
+  CHECK(bptt.horizon == 600);
+  CHECK(bptt.horizon == bptt.env.episode_length);  // the whole episode
+  CHECK(bptt.gamma == Approx(0.99));
+  CHECK(bptt.actor_lr == Approx(1e-4));
+  CHECK(bptt.cenet_lr == Approx(5e-4));
+  CHECK(bptt.env.scene == "long_traj_mid");
+  const PpoConfig ppo = PpoConfig::load(dir + "ppo.yaml");
+  CHECK(ppo.train.env.num_envs == 128);
+  CHECK(ppo.train.horizon == 32);
+  CHECK(ppo.train.env.episode_length == 600);
+  CHECK(ppo.clip == Approx(0.1));
+  CHECK(ppo.train.lambda == Approx(0.95));
+  CHECK(ppo.entropy_coef == Approx(1e-3));
+  CHECK(ppo.train.actor_lr == Approx(1e-4));
+  CHECK(ppo.train.critic_lr == Approx(1e-4));
+  CHECK(ppo.train.cenet_lr == Approx(5e-4));
+}
