@@ -5,7 +5,9 @@
 //            steps per algorithm - about 13 minutes on the shared 2-core CPU. The navigation scene costs ~1 ms of rendering per env
 //            step here, which would put even a small nav budget at hours.
 //   --budget paper: the navigation task on --scene with the paper's table (experiments/configs/paper.yaml, bptt.yaml,
-//            ppo.yaml) and 1e7 env steps per algorithm (the paper's PPO horizon) - GPU-scale, not for this machine.
+//            ppo.yaml) and 1e7 env steps per algorithm (the paper's PPO budget) - GPU-scale, not for this machine.
+//   --task nav with --budget small: the paper configs with 2e5 steps (override them with --*-config for a
+//            CPU-sized navigation run).
 // Reward levels for the table: fractions of the way from the lowest first reading to the best final mean return of
 // any algorithm (mean return = mean over the last 100 finished training episodes).
 #include <algorithm>

@@ -56,6 +56,8 @@ class PpoTrainer {
  public:
   PpoTrainer(const PpoConfig& config, TrainEnv& env);
   ~PpoTrainer();
+  PpoTrainer(const PpoTrainer&) = delete;  // holds a reference into its own config
+  PpoTrainer& operator=(const PpoTrainer&) = delete;
 
   PpoStats train_iteration();
   int iteration() const { return iteration_; }
