@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Determinism check (issue 8): the same seed and thread count give bit-identical outputs, run after run, for scene
-# synthesis, the renderer and the planner; it also reports whether the outputs change with the thread count
+# synthesis, the renderer, the planner and training (metrics CSV); it also reports whether the outputs change with the thread count
 # (docs/reliability.md says which may). Exits 1 when a same-seed, same-thread-count pair differs, or when a
 # different seed does not change the planner's output (the comparison would then prove nothing).
 #   scripts/determinism.sh [thread counts, default "1 2"]
@@ -48,6 +48,34 @@ for t in "${THREADS[@]}"; do
 done
 across "render" "${render_outs[@]}"
 across "plan seed 7" "${plan_outs[@]}"
+
+# Training (state-only hover task, small networks): the metrics CSV without its wall-clock columns (seconds, fps).
+# The trainer sets LibTorch's intra-op threads from the config's num_threads.
+if "$BIN" train --help >/dev/null 2>&1; then
+  train_outs=()
+  for t in "${THREADS[@]}"; do
+    cat > "$tmp/hover_t$t.yaml" <<YAML
+task: hover
+seed: 3
+num_threads: $t
+horizon: 16
+save_interval: 0
+actor: {units: [32, 32], lr: 2e-3}
+critic: {units: [32, 32], lr: 2e-3, iterations: 2, num_batch: 2}
+cenet: {encoder_units: [32], decoder_units: [32], latent: 4, lr: 1e-3}
+hover: {num_envs: 64, episode_length: 60, seed: 5}
+YAML
+    for run in a b; do
+      OMP_NUM_THREADS=$t "$BIN" train --config "$tmp/hover_t$t.yaml" --epochs 8 -q -o "$tmp/train_t${t}_$run" >/dev/null
+      cut -d, -f1-14 "$tmp/train_t${t}_$run/metrics.csv" > "$tmp/metrics_t${t}_$run.csv"
+    done
+    same "train metrics (8 epochs), $t thread(s)" "$tmp/metrics_t${t}_a.csv" "$tmp/metrics_t${t}_b.csv"
+    train_outs+=("$tmp/metrics_t${t}_a.csv")
+  done
+  across "train metrics" "${train_outs[@]}"
+else
+  echo "[determinism] train: this gradnav has no train command (learn/ not built)"
+fi
 
 OMP_NUM_THREADS=${THREADS[0]} "$BIN" plan --scene "$scene" --seed 8 --iterations 400 -o "$tmp/plan_seed8.csv" >/dev/null
 if cmp -s "$tmp/plan_seed8.csv" "$tmp/plan_t${THREADS[0]}_a.csv"; then

@@ -1,0 +1,139 @@
+// Corrupted checkpoints (issue 8, crash safety): a truncated, bit-flipped, foreign or incomplete checkpoint file
+// is refused with a gradnav::Error naming the file -- never a crash, and never LibTorch's own c10::Error, which
+// the CLI reports as an internal error.
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "learn/hover_env.h"
+#include "learn/shac.h"
+#include "learn/train_config.h"
+#include "render/error.h"
+
+using namespace gradnav;
+using namespace gradnav::learn;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct TempDir {
+  fs::path dir = fs::temp_directory_path() / ("gradnav_ckpt_faults_" + std::to_string(::getpid()));
+  TempDir() { fs::create_directories(dir); }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  std::string path(const std::string& name) const { return (dir / name).string(); }
+};
+
+TrainConfig tiny_hover_config() {
+  return TrainConfig::parse(R"(
+task: hover
+seed: 3
+num_threads: 1
+horizon: 8
+actor: {units: [16]}
+critic: {units: [16], iterations: 1, num_batch: 1}
+cenet: {encoder_units: [16], decoder_units: [16], latent: 4}
+hover: {num_envs: 4, episode_length: 20, seed: 5}
+)",
+                            "tiny_hover.yaml");
+}
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
+}
+
+// What load() threw: "gradnav::Error: <message>", "other: <message>" or "no error".
+std::string load_outcome(ShacTrainer& t, const std::string& path) {
+  try {
+    t.load(path);
+  } catch (const gradnav::Error& e) {
+    return std::string("gradnav::Error: ") + e.what();
+  } catch (const std::exception& e) {
+    return std::string("other: ") + e.what();
+  }
+  return "no error";
+}
+
+void check_refused(ShacTrainer& t, const std::string& path) {
+  const std::string outcome = load_outcome(t, path);
+  INFO(outcome.substr(0, 400));
+  CHECK(outcome.rfind("gradnav::Error: " + path + ": ", 0) == 0);
+}
+
+}  // namespace
+
+TEST_CASE("corrupted checkpoints are refused with a gradnav::Error naming the file", "[learn][faults]") {
+  TempDir tmp;
+  const TrainConfig cfg = tiny_hover_config();
+  HoverEnv env(cfg.hover);
+  ShacTrainer trainer(cfg, env);
+  trainer.train_epoch();
+  const std::string good = tmp.path("good.pt");
+  trainer.save(good);
+  const std::string bytes = read_bytes(good);
+  REQUIRE(bytes.size() > 1000);
+  REQUIRE(load_outcome(trainer, good) == "no error");
+
+  SECTION("empty, foreign and random files") {
+    write_bytes(tmp.path("empty.pt"), "");
+    check_refused(trainer, tmp.path("empty.pt"));
+    write_bytes(tmp.path("text.pt"), "task: hover\n");
+    check_refused(trainer, tmp.path("text.pt"));
+    std::mt19937 rng(1);
+    std::string noise(bytes.size(), '\0');
+    for (char& c : noise) c = char(rng());
+    write_bytes(tmp.path("noise.pt"), noise);
+    check_refused(trainer, tmp.path("noise.pt"));
+  }
+  SECTION("truncated at 1%, 50% and 99%, as a kill during a non-atomic write would leave it") {
+    for (double f : {0.01, 0.5, 0.99}) {
+      const std::string p = tmp.path("cut_" + std::to_string(int(f * 100)) + ".pt");
+      write_bytes(p, bytes.substr(0, std::size_t(f * double(bytes.size()))));
+      check_refused(trainer, p);
+    }
+  }
+  SECTION("64 flipped bytes at 10 places") {
+    for (int k = 1; k <= 10; ++k) {
+      std::string b = bytes;
+      const std::size_t at = b.size() * std::size_t(k) / 11;
+      for (std::size_t i = at; i < std::min(b.size(), at + 64); ++i) b[i] = char(b[i] ^ 0xff);
+      const std::string p = tmp.path("flip_" + std::to_string(k) + ".pt");
+      write_bytes(p, b);
+      const std::string outcome = load_outcome(trainer, p);
+      INFO("flip at byte " << at << ": " << outcome.substr(0, 400));
+      // Flips inside stored tensor data can pass the archive's checks (no checksum on them): then the load
+      // succeeds with other numbers, which is not a crash. Anything but a gradnav::Error or success is a finding.
+      CHECK((outcome == "no error" || outcome.rfind("gradnav::Error: " + p + ": ", 0) == 0));
+    }
+  }
+  SECTION("a valid LibTorch archive that is not a gradnav checkpoint") {
+    torch::serialize::OutputArchive ar;
+    ar.write("weights", torch::ones({3}));
+    ar.save_to(tmp.path("foreign.pt"));
+    check_refused(trainer, tmp.path("foreign.pt"));
+  }
+  SECTION("a checkpoint with malformed bookkeeping tensors") {
+    torch::serialize::OutputArchive ar;
+    ar.write("dims", torch::tensor({int64_t(1)}));  // 1 entry instead of 5
+    ar.save_to(tmp.path("short_dims.pt"));
+    check_refused(trainer, tmp.path("short_dims.pt"));
+  }
+  SECTION("the stored config text of a corrupted file") {
+    write_bytes(tmp.path("half.pt"), bytes.substr(0, bytes.size() / 2));
+    CHECK_THROWS_AS(ShacTrainer::read_config_text(tmp.path("half.pt")), gradnav::Error);
+  }
+}
