@@ -56,7 +56,10 @@ for t in "${TARGETS[@]}"; do
   [ -n "$dict" ] && args+=(-dict="$dict")
   echo "[fuzz] $t: ${SECONDS_PER_TARGET} s"
   rc=0
-  "$bin" "${args[@]}" "$work" "$seeds" >"$log" 2>&1 || rc=$?
+  "$bin" "${args[@]}" "$work" "$seeds" >"$log" 2>&1 &
+  fpid=$!
+  wait $fpid || rc=$?
+  rm -f /dev/shm/gradnav_fuzz_"$fpid".* /tmp/gradnav_fuzz_"$fpid".*  # left behind when a finding aborts
   execs=$(awk '/stat::number_of_executed_units/{print $2}' "$log" | tail -1)
   added=$(awk '/stat::new_units_added/{print $2}' "$log" | tail -1)
   corpus=$(find "$work" -type f | wc -l)
