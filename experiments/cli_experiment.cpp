@@ -1,9 +1,10 @@
 // gradnav experiment algorithms: the paper's training-efficiency benchmark (Sec. IV-A, algorithm-benchmark figure).
 // Trains GRaD-Nav (learn/shac.h), BPTT (learn/bptt.h) and PPO (learn/ppo.h) under the same sample budget (env steps)
-// and writes <out>/metrics.csv, reward_vs_steps.png, reward_vs_time.png, table.md, table.csv and the configs used.
+// and writes <out>/metrics.csv, reward_vs_steps.png, reward_vs_time.png, table.md, table.csv, eval.csv (deterministic
+// evaluation of each final policy) and the configs used.
 //   --budget small (default): the state-only hover task (learn/hover_env.h, no rendering), 32 envs each, 2e5 env
-//            steps per algorithm - about 13 minutes on the shared 2-core CPU. The navigation scene costs ~1 ms of rendering per env
-//            step here, which would put even a small nav budget at hours.
+//            steps per algorithm - about 11 minutes on the shared 2-core CPU. The navigation scene costs ~1 ms of
+//            rendering per env step here, which would put even a small nav budget at hours.
 //   --budget paper: the navigation task on --scene with the paper's table (experiments/configs/paper.yaml, bptt.yaml,
 //            ppo.yaml) and 1e7 env steps per algorithm (the paper's PPO budget) - GPU-scale, not for this machine.
 //   --task nav with --budget small: the paper configs with 2e5 steps (override them with --*-config for a
@@ -216,7 +217,7 @@ void register_algorithms(CLI::App& parent) {
   auto a = std::make_shared<Args>();
   CLI::App* cmd = parent.add_subcommand(
       "algorithms", "GRaD-Nav vs BPTT vs PPO under one sample budget (paper Sec. IV-A): curves and a table");
-  cmd->add_option("--budget", a->budget, "small (hover task, 2e5 steps each, ~13 min) | paper (nav, 1e7 steps)")
+  cmd->add_option("--budget", a->budget, "small (hover task, 2e5 steps each, ~11 min) | paper (nav, 1e7 steps)")
       ->check(CLI::IsMember({"small", "paper"}));
   cmd->add_option("--scene", a->scene, "Navigation scene (task nav)");
   cmd->add_option("--task", a->task, "hover | nav (default: hover for small, nav for paper)")
