@@ -1,5 +1,6 @@
 // gradnav plan | scene validate: reference trajectories through a scene's geometry (planning/).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -81,6 +82,13 @@ void register_plan_commands(CLI::App& app) {
     o.margin = a->margin;
     o.field.resolution = a->resolution;
     const std::string yaml = resolve_scene(a->scene);
+    // The parameter YAML goes beside the CSV (x.csv -> x.yaml): never let it overwrite the scene file itself.
+    {
+      std::error_code ec;
+      if (std::filesystem::equivalent(trajectory_yaml_path(a->out), yaml, ec))
+        throw Error("-o " + a->out + ": its parameter file " + trajectory_yaml_path(a->out) +
+                    " would overwrite the scene file; choose another output name");
+    }
     const PlanningScene scene = load_planning_scene(yaml, o);
     if (!a->ply.empty()) write_obstacle_ply(a->ply, scene.obstacles);
     if (!a->octomap.empty()) write_obstacle_octomap(a->octomap, scene.obstacles, o.field.resolution);

@@ -40,9 +40,10 @@ struct Run {
   std::string err;
 };
 
-Run run_plan(const TempDir& tmp, const std::string& args) {
+Run run_plan(const TempDir& tmp, const std::string& args, const fs::path& out_csv = {}) {
   const fs::path err = tmp.dir / "stderr.txt";
-  const std::string cmd = gradnav_binary().string() + " plan " + args + " -o " + (tmp.dir / "traj.csv").string() +
+  const fs::path out = out_csv.empty() ? tmp.dir / "traj.csv" : out_csv;
+  const std::string cmd = gradnav_binary().string() + " plan " + args + " -o " + out.string() +
                           " > /dev/null 2> " + err.string();
   const int status = std::system(cmd.c_str());
   Run r;
@@ -118,4 +119,16 @@ TEST_CASE("gradnav plan: a missing or malformed scene exits 2 with one line nami
   std::ofstream(no_splat) << "splat: gone.ply\nbounds: {min: [0, 0, 0], max: [1, 1, 1]}\nstart: [0.5, 0.5, 0.5]\n"
                              "goal: [0.6, 0.5, 0.5]\n";
   check_one_clear_line(run_plan(tmp, "--scene " + no_splat), (tmp.dir / "gone.ply").string());
+}
+
+TEST_CASE("gradnav plan: an output name whose parameter YAML is the scene file is refused, the scene kept",
+          "[planning][cli][failure]") {
+  REQUIRE(fs::exists(gradnav_binary()));
+  TempDir tmp;
+  const std::string yaml = write_scene(tmp, planning::test::corridor_cloud(), planning::test::corridor_spec());
+  // -o scene.csv would put its parameter YAML at scene.yaml, the scene itself.
+  const Run r = run_plan(tmp, "--scene " + yaml, tmp.dir / "scene.csv");
+  check_one_clear_line(r, "would overwrite the scene file");
+  CHECK_NOTHROW(SceneSpec::load(yaml));
+  CHECK_FALSE(fs::exists(tmp.dir / "scene.csv"));
 }
