@@ -27,6 +27,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
 #include "learn/bptt.h"
 #include "learn/hover_env.h"
@@ -43,23 +44,6 @@ namespace fs = std::filesystem;
 using learn::EpochStats;
 using learn::TrainConfig;
 
-std::string read_text(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error(path + ": cannot read");
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-void write_text(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  if (!f) throw Error(path + ": cannot write");
-  f << text;
-}
-
-std::unique_ptr<learn::TrainEnv> make_env(const TrainConfig& cfg) {
-  if (cfg.task == "hover") return std::make_unique<learn::HoverEnv>(cfg.hover);
-  return std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
-}
 
 // The small budget: the hover task, the paper's networks, CPU-sized learning rates (as experiments/configs/
 // default.yaml), one set of shared keys so only the algorithm differs.
@@ -275,7 +259,7 @@ void register_algorithms(CLI::App& parent) {
       al.per_update = int64_t(al.envs) * al.horizon;
       cfg.max_epochs = std::max<int>(1, int(std::ceil(samples / double(al.per_update))));
       if (a->replot) continue;
-      write_text(out + "/config_" + al.key + ".yaml", al.config_text + "\n# experiment: max_epochs: " +
+      write_text_atomic(out + "/config_" + al.key + ".yaml", al.config_text + "\n# experiment: max_epochs: " +
                                                           std::to_string(cfg.max_epochs) + "\n");
       std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
       std::function<EpochStats()> update;
@@ -445,8 +429,8 @@ void register_algorithms(CLI::App& parent) {
       }
       md << "\n";
     }
-    write_text(out + "/table.md", md.str());
-    write_text(out + "/table.csv", tc.str());
+    write_text_atomic(out + "/table.md", md.str());
+    write_text_atomic(out + "/table.csv", tc.str());
     const std::string what = task == "nav" ? "navigation, " + a->scene : std::string("hover task (state only)");
     plot(out + "/reward_vs_steps.png", "Reward vs env steps: " + what, "env steps", algos, false, levels);
     plot(out + "/reward_vs_time.png", "Reward vs wall-clock training time: " + what, "training time (s)", algos, true,

@@ -16,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
 #include "learn/hover_env.h"
 #include "learn/shac.h"
@@ -31,28 +32,6 @@ using learn::EpochStats;
 using learn::ShacTrainer;
 using learn::TrainConfig;
 
-std::string read_text(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error(path + ": cannot read");
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-void write_text_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw Error(path + ": cannot write");
-    f << text;
-  }
-  fs::rename(tmp, path);
-}
-
-std::unique_ptr<learn::TrainEnv> make_env(const TrainConfig& cfg) {
-  if (cfg.task == "hover") return std::make_unique<learn::HoverEnv>(cfg.hover);
-  return std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
-}
 
 std::string fmt_duration(double s) {
   if (!std::isfinite(s) || s < 0) return "--";

@@ -1,0 +1,40 @@
+// Helpers shared by the training command families (cli_learn.cpp, cli_experiment.cpp): text files in and out
+// (results written atomically: temp file + rename) and the training environment a config asks for.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "learn/hover_env.h"
+#include "learn/train_config.h"
+#include "render/error.h"
+
+namespace gradnav::cli {
+
+inline std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Error(path + ": cannot read");
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+inline void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw Error(path + ": cannot write");
+    f << text;
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+inline std::unique_ptr<learn::TrainEnv> make_env(const learn::TrainConfig& cfg) {
+  if (cfg.task == "hover") return std::make_unique<learn::HoverEnv>(cfg.hover);
+  return std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
+}
+
+}  // namespace gradnav::cli
