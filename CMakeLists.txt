@@ -31,6 +31,14 @@ find_package(OpenMP REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
+# Ceres's CMake config links ATLAS's libf77blas ahead of everything else, so sgemm_ for LibTorch and Ceres would
+# resolve to ATLAS. Put the system BLAS (the alternatives' libblas.so.3; scripts/setup.sh selects OpenBLAS-OpenMP,
+# ~25 % faster training here) first in every link line so the dynamic loader finds its symbols first.
+find_library(GRADNAV_SYSTEM_BLAS NAMES blas)
+if(GRADNAV_SYSTEM_BLAS)
+  link_libraries("-Wl,--push-state,--no-as-needed" "${GRADNAV_SYSTEM_BLAS}" "-Wl,--pop-state")
+endif()
+
 # Every module includes headers as "module/header.h" from the repository root.
 include_directories(${CMAKE_SOURCE_DIR})
 
