@@ -29,6 +29,7 @@
 
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
+#include "experiments/experiment_programs.h"
 #include "learn/bptt.h"
 #include "learn/hover_env.h"
 #include "learn/ppo.h"
@@ -451,6 +452,7 @@ void register_experiment_commands(CLI::App& app) {
     exp->require_subcommand(1);
   }
   register_algorithms(*exp);
+  register_sim_timing(*exp);
 }
 
 }  // namespace gradnav::cli

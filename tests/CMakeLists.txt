@@ -10,3 +10,19 @@ foreach(module render planning sim learn)
     catch_discover_tests(test_${module} TEST_PREFIX "${module}: " PROPERTIES TIMEOUT 600)
   endif()
 endforeach()
+
+# Smoke tests of the experiment programs at --budget tiny: each runs end to end and must write its table.
+# They share one scene cache in the build tree (named scenes are synthesized on first use).
+if(TARGET gradnav)
+  set(GRADNAV_SMOKE_DIR ${CMAKE_BINARY_DIR}/smoke)
+  file(MAKE_DIRECTORY ${GRADNAV_SMOKE_DIR})
+  function(gradnav_smoke_test name)
+    set(_out ${GRADNAV_SMOKE_DIR}/${name})
+    add_test(NAME "experiments: ${name} --budget tiny"
+             COMMAND sh -c "\"$<TARGET_FILE:gradnav>\" experiment ${name} --budget tiny -o ${_out} ${ARGN} && test -s ${_out}/table.md && test -s ${_out}/table.csv"
+             WORKING_DIRECTORY ${GRADNAV_SMOKE_DIR})
+    set_tests_properties("experiments: ${name} --budget tiny" PROPERTIES TIMEOUT 600
+                         ENVIRONMENT GRADNAV_SCENE_DIR=${GRADNAV_SMOKE_DIR}/scenes)
+  endfunction()
+  gradnav_smoke_test(sim-timing)
+endif()
