@@ -2,13 +2,15 @@
 // Trains GRaD-Nav (learn/shac.h), BPTT (learn/bptt.h) and PPO (learn/ppo.h) under the same sample budget (env steps)
 // and writes <out>/metrics.csv, reward_vs_steps.png, reward_vs_time.png, table.md, table.csv, eval.csv (deterministic
 // evaluation of each final policy) and the configs used.
-//   --budget small (default): the state-only hover task (learn/hover_env.h, no rendering), 32 envs each, 2e5 env
-//            steps per algorithm - about 11 minutes on the shared 2-core CPU. The navigation scene costs ~1 ms of
-//            rendering per env step here, which would put even a small nav budget at hours.
-//   --budget paper: the navigation task on --scene with the paper's table (experiments/configs/paper.yaml, bptt.yaml,
+//   --budget small (default): the navigation task on --scene (long_traj_mid) with the CPU-sized default config
+//            (experiments/configs/default.yaml: 32 envs, 64x36 images, the paper's networks) for all three; BPTT
+//            with the full-episode horizon (600 steps, the paper's BPTT column), PPO with the paper's PPO keys
+//            (clip 0.1, GAE lambda 0.95, entropy 1e-3; learn/ppo.h defaults) and the simulator's gradients off;
+//            1.5e5 env steps each - about 25 minutes on the idle 2-core CPU.
+//   --budget small --task hover: the state-only hover task (learn/hover_env.h, no rendering), 2e5 steps each
+//            (~11 minutes).
+//   --budget paper: the navigation task with the paper's table (experiments/configs/paper.yaml, bptt.yaml,
 //            ppo.yaml) and 1e7 env steps per algorithm (the paper's PPO budget) - GPU-scale, not for this machine.
-//   --task nav with --budget small: the paper configs with 2e5 steps (override them with --*-config for a
-//            CPU-sized navigation run).
 // Reward levels for the table: fractions of the way from the lowest first reading to the best final mean return of
 // any algorithm (mean return = mean over the last 100 finished training episodes).
 #include <algorithm>
@@ -202,10 +204,12 @@ void register_algorithms(CLI::App& parent) {
   auto a = std::make_shared<Args>();
   CLI::App* cmd = parent.add_subcommand(
       "algorithms", "GRaD-Nav vs BPTT vs PPO under one sample budget (paper Sec. IV-A): curves and a table");
-  cmd->add_option("--budget", a->budget, "small (hover task, 2e5 steps each, ~11 min) | paper (nav, 1e7 steps)")
+  cmd->add_option("--budget", a->budget,
+                  "small (nav on --scene, CPU default config, 1.5e5 steps each, ~25 min; --task hover: 2e5, ~11 min) | "
+                  "paper (nav, paper configs, 1e7 steps)")
       ->check(CLI::IsMember({"small", "paper"}));
   cmd->add_option("--scene", a->scene, "Navigation scene (task nav)");
-  cmd->add_option("--task", a->task, "hover | nav (default: hover for small, nav for paper)")
+  cmd->add_option("--task", a->task, "nav (default) | hover (state only, no rendering)")
       ->check(CLI::IsMember({"hover", "nav"}));
   cmd->add_option("--samples", a->samples, "Env steps per algorithm (overrides the budget's)");
   cmd->add_option("--only", a->only, "Comma-separated subset of shac,bptt,ppo");
@@ -216,8 +220,10 @@ void register_algorithms(CLI::App& parent) {
   cmd->add_flag("--replot", a->replot, "No training: redraw the figures and tables from <out>/metrics.csv, eval.csv");
   cmd->callback([a] {
     const bool small = a->budget == "small";
-    const std::string task = a->task.empty() ? (small ? "hover" : "nav") : a->task;
-    const double samples = a->samples > 0 ? a->samples : (small ? 2e5 : 1e7);
+    const std::string task = a->task.empty() ? "nav" : a->task;
+    const double samples = a->samples > 0 ? a->samples : (!small ? 1e7 : task == "nav" ? 1.5e5 : 2e5);
+    // The small nav budget: one CPU-sized config for all three, only the algorithm's own keys differ.
+    const std::string small_nav = "experiments/configs/default.yaml";
     const std::string out = a->out.empty() ? "results/algorithms/" + a->budget + "_" + task : a->out;
     fs::create_directories(out);
     std::vector<Algo> algos;
@@ -226,7 +232,7 @@ void register_algorithms(CLI::App& parent) {
       if (("," + a->only + ",").find("," + key + ",") == std::string::npos) return;
       Algo al;
       al.key = key, al.label = label, al.color = color;
-      const std::string f = !file.empty() ? file : (small && task == "hover" ? "" : paper_file);
+      const std::string f = !file.empty() ? file : !small ? paper_file : task == "nav" ? small_nav : "";
       if (f.empty()) {
         al.config_text = small_text;
         al.config_file = out + "/config_" + key + ".yaml";
@@ -255,13 +261,19 @@ void register_algorithms(CLI::App& parent) {
       TrainConfig& cfg = pc.train;
       if (cfg.task != task) throw Error(al.config_file + ": task is '" + cfg.task + "', the run uses '" + task + "'");
       if (task == "nav") cfg.env.scene = a->scene;
+      std::string adjusted;  // what the experiment changed in a shared config, recorded with it
+      if (small && task == "nav" && al.config_file == small_nav && al.key == "bptt") {
+        cfg.horizon = cfg.env.episode_length;  // critic-free, the whole episode (paper BPTT column)
+        adjusted = "horizon: " + std::to_string(cfg.horizon) + " (BPTT: full episode)\n";
+      }
       al.envs = cfg.task == "hover" ? cfg.hover.num_envs : cfg.env.num_envs;
       al.horizon = cfg.horizon;
       al.per_update = int64_t(al.envs) * al.horizon;
       cfg.max_epochs = std::max<int>(1, int(std::ceil(samples / double(al.per_update))));
       if (a->replot) continue;
-      write_text_atomic(out + "/config_" + al.key + ".yaml", al.config_text + "\n# experiment: max_epochs: " +
-                                                          std::to_string(cfg.max_epochs) + "\n");
+      std::string note = "\n# experiment: max_epochs: " + std::to_string(cfg.max_epochs) + "\n";
+      if (!adjusted.empty()) note += "# experiment: " + adjusted;
+      write_text_atomic(out + "/config_" + al.key + ".yaml", al.config_text + note);
       std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
       std::function<EpochStats()> update;
       std::function<torch::Tensor(const sim::Observation&, torch::Tensor&)> act;
