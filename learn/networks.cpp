@@ -164,12 +164,18 @@ torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& rgb_nhwc) {
     const int64_t n = rgb_nhwc.defined() ? rgb_nhwc.size(0) : 0;
     return torch::zeros({n, embedding_dim});
   }
+  return project(backbone_features(rgb_nhwc));
+}
+
+torch::Tensor VisualEncoderImpl::backbone_features(const torch::Tensor& rgb_nhwc) {
+  torch::NoGradGuard ng;
   const torch::Tensor x = rgb_nhwc.to(torch::kFloat).permute({0, 3, 1, 2}).contiguous();
   const torch::Tensor y = features->forward(x);
   // -> [N, 512]: a 2 x 2 grid of 128 channels (keeps where things are in the view) or the global average.
-  const torch::Tensor f = grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
-  return fc->forward(f);
+  return grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
 }
+
+torch::Tensor VisualEncoderImpl::project(const torch::Tensor& f) { return fc->forward(f); }
 
 void VisualEncoderImpl::load_backbone(const std::string& path) {
   if (!features) throw Error("visual.weights: backbone 'none' has no weights to load (" + path + ")");

@@ -79,6 +79,11 @@ struct VisualEncoderImpl : torch::nn::Module {
   // backbone: "small_cnn" | "small_cnn_global" | "squeezenet" | "none" (e = 0, for state-only tasks).
   VisualEncoderImpl(const std::string& backbone, int64_t embedding_dim);
   torch::Tensor forward(const torch::Tensor& rgb_nhwc);  // [N, H, W, 3] -> [N, embedding_dim], no grad
+  // The two halves of forward(): the frozen backbone's pooled features [N, 512] (no grad) and the projection
+  // fc -> [N, embedding_dim], which records a graph to fc's parameters when they require grad
+  // (visual.train_projection; the backbone stays frozen).
+  torch::Tensor backbone_features(const torch::Tensor& rgb_nhwc);
+  torch::Tensor project(const torch::Tensor& features);
   // Copies parameters from a TorchScript file whose named parameters include `features.*` with the backbone's
   // names and shapes (torchvision's scripted squeezenet1_1 qualifies); throws gradnav::Error otherwise.
   void load_backbone(const std::string& torchscript_path);

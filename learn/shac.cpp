@@ -80,7 +80,16 @@ ShacTrainer::ShacTrainer(const TrainConfig& config, TrainEnv& env) : cfg_(config
   auto opts = [&](double lr, double wd) {
     return torch::optim::AdamWOptions(lr).betas({cfg_.beta1, cfg_.beta2}).weight_decay(wd);
   };
-  actor_opt_ = std::make_unique<torch::optim::AdamW>(actor_->parameters(), opts(cfg_.actor_lr, cfg_.weight_decay));
+  // visual.train_projection: the encoder's projection fc learns with the actor (same optimizer, clip and schedule).
+  std::vector<torch::Tensor> actor_params = actor_->parameters();
+  if (cfg_.train_projection && visual_->features) {
+    for (auto& p : visual_->fc->parameters()) {
+      p.set_requires_grad(true);
+      actor_params.push_back(p);
+    }
+  }
+  actor_params_ = actor_params;
+  actor_opt_ = std::make_unique<torch::optim::AdamW>(actor_params, opts(cfg_.actor_lr, cfg_.weight_decay));
   critic_opt_ = std::make_unique<torch::optim::AdamW>(critic_->parameters(), opts(cfg_.critic_lr, cfg_.weight_decay));
   cenet_opt_ =
       std::make_unique<torch::optim::AdamW>(cenet_->parameters(), opts(cfg_.cenet_lr, cfg_.cenet_weight_decay));
@@ -105,9 +114,13 @@ torch::Tensor ShacTrainer::new_history(int64_t n) const { return torch::zeros({n
 
 torch::Tensor ShacTrainer::step_features(const sim::Observation& o, torch::Tensor* e_out) {
   const int64_t n = o.obs.size(0);
-  torch::Tensor e = o.rgb.defined() && visual_->features ? visual_->forward(o.rgb) : torch::zeros({n, cfg_.embedding});
+  torch::Tensor e;
+  if (!o.rgb.defined() || !visual_->features) e = torch::zeros({n, cfg_.embedding});
+  else if (cfg_.train_projection) e = visual_->project(visual_->backbone_features(o.rgb));  // graph to fc
+  else e = visual_->forward(o.rgb);
   if (e_out) *e_out = e;
-  return torch::cat({o.obs.detach().to(torch::kFloat), e}, 1);
+  // The CENet history holds detached features: it is an input, not a path for the actor's gradient.
+  return torch::cat({o.obs.detach().to(torch::kFloat), e.detach()}, 1);
 }
 
 void ShacTrainer::apply_lr() {
@@ -137,6 +150,9 @@ EpochStats ShacTrainer::train_epoch() {
     const sim::Observation& o = env_.observation();
     cur_.obs = o.obs;
     cur_.privileged = o.privileged;
+    // A trained projection changed since e_cur_ was computed: recompute it (fresh graph to the new weights).
+    if (cfg_.train_projection && cur_.rgb.defined() && visual_->features)
+      e_cur_ = visual_->project(visual_->backbone_features(cur_.rgb));
   }
   apply_lr();
   const torch::Tensor ma = rms_actor_->mean.clone(), va = rms_actor_->var.clone();
@@ -177,7 +193,7 @@ EpochStats ShacTrainer::train_epoch() {
       const torch::Tensor idx = done.nonzero().squeeze(1);
       e_final = e_next.index_copy(0, idx, visual_->forward(res.final.rgb.index_select(0, idx)));
     }
-    const torch::Tensor f_final = torch::cat({res.final.obs.detach().to(torch::kFloat), e_final}, 1);
+    const torch::Tensor f_final = torch::cat({res.final.obs.detach().to(torch::kFloat), e_final.detach()}, 1);
     const torch::Tensor hist_final = push(hist_, f_final);
     const torch::Tensor z_final = latent(hist_final);
     const torch::Tensor xc_final =
@@ -228,7 +244,7 @@ EpochStats ShacTrainer::train_epoch() {
   loss = loss / double(T * N);
   st.actor_loss = loss.item<double>();
   actor_opt_->zero_grad();
-  const std::vector<torch::Tensor> aparams = actor_->parameters();
+  const std::vector<torch::Tensor>& aparams = actor_params_;
   bool ok = std::isfinite(st.actor_loss);
   if (ok) {
     loss.backward();

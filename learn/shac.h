@@ -94,6 +94,7 @@ class ShacTrainer {
   CENet cenet_{nullptr};
   VisualEncoder visual_{nullptr};
   RunningMeanStd rms_actor_{nullptr}, rms_critic_{nullptr};
+  std::vector<torch::Tensor> actor_params_;  // actor + (visual.train_projection) the encoder projection
   std::unique_ptr<torch::optim::AdamW> actor_opt_, critic_opt_, cenet_opt_;
   at::Generator gen_;
   // Rollout carry-over between epochs.

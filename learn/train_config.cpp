@@ -81,7 +81,7 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   }
   if (root.has("visual")) {
     const yaml::Reader r = root.child("visual");
-    r.check_keys({"backbone", "weights", "embedding"});
+    r.check_keys({"backbone", "weights", "embedding", "train_projection"});
     c.backbone = r.get("backbone", c.backbone);
     if (c.backbone != "small_cnn" && c.backbone != "small_cnn_global" && c.backbone != "squeezenet" &&
         c.backbone != "none")
@@ -93,6 +93,7 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
         c.backbone_weights = (fs::path(r.file).parent_path() / c.backbone_weights).lexically_normal().string();
     }
     ri(r, "embedding", &c.embedding, 1, 4096);
+    c.train_projection = r.get("train_projection", c.train_projection);
   }
   if (root.has("optim")) {
     const yaml::Reader r = root.child("optim");

@@ -15,7 +15,10 @@
 //   critic: {units: [512, 256, 128], lr: 1e-4, iterations: 16, num_batch: 4, target_alpha: 0.2}
 //   cenet:  {enabled: true, history: 5, latent: 16, encoder_units: [256, 256, 256],
 //            decoder_units: [32, 64, 128, 256], kl_weight: 1.0, lr: 5e-4, weight_decay: 1e-2, iterations: 1}
-//   visual: {backbone: small_cnn, weights: "", embedding: 24}   # small_cnn | small_cnn_global | squeezenet | none
+//   visual: {backbone: small_cnn, weights: "", embedding: 24, train_projection: false}
+//                            # backbone: small_cnn | small_cnn_global | squeezenet | none. train_projection: the
+//                            # 512 -> embedding projection learns with the actor (SHAC's gradient through e_t; the
+//                            # backbone stays frozen); false = frozen random as in the authors' code
 //   optim:  {betas: [0.7, 0.95], weight_decay: 5e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1e-5}
 //                            # lr_schedule: cosine | linear | constant, applied to all optimizers per epoch
 //   eval:   {num_envs: 10, seed: 1000}
@@ -68,6 +71,7 @@ struct TrainConfig {
   std::string backbone = "small_cnn";
   std::string backbone_weights;  // absolute after from_yaml; "" = frozen random
   int embedding = 24;
+  bool train_projection = false;
 
   double beta1 = 0.7, beta2 = 0.95;
   double weight_decay = 5e-3;
