@@ -2,11 +2,13 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <sstream>
 
 #include <torch/script.h>
 
+#include "learn/onnx_io.h"
 #include "render/error.h"
 
 namespace gradnav::learn {
@@ -164,16 +166,21 @@ torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& rgb_nhwc) {
     const int64_t n = rgb_nhwc.defined() ? rgb_nhwc.size(0) : 0;
     return torch::zeros({n, embedding_dim});
   }
+  return fc->forward(pooled(rgb_nhwc));
+}
+
+torch::Tensor VisualEncoderImpl::pooled(const torch::Tensor& rgb_nhwc) {
+  if (!features) throw Error("visual encoder: backbone 'none' has no features");
   const torch::Tensor x = rgb_nhwc.to(torch::kFloat).permute({0, 3, 1, 2}).contiguous();
   const torch::Tensor y = features->forward(x);
   // -> [N, 512]: a 2 x 2 grid of 128 channels (keeps where things are in the view) or the global average.
-  const torch::Tensor f = grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
-  return fc->forward(f);
+  return grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
 }
 
-void VisualEncoderImpl::load_backbone(const std::string& path) {
-  if (!features) throw Error("visual.weights: backbone 'none' has no weights to load (" + path + ")");
-  if (!std::filesystem::exists(path)) throw Error(path + ": backbone weights file not found");
+namespace {
+
+// Named tensors of a TorchScript file (parameters and buffers).
+std::map<std::string, torch::Tensor> torchscript_tensors(const std::string& path) {
   torch::jit::Module m;
   try {
     m = torch::jit::load(path);
@@ -183,7 +190,38 @@ void VisualEncoderImpl::load_backbone(const std::string& path) {
   std::map<std::string, torch::Tensor> src;
   for (const auto& p : m.named_parameters(true)) src[p.name] = p.value;
   for (const auto& b : m.named_buffers(true)) src[b.name] = b.value;
-  torch::NoGradGuard ng;
+  return src;
+}
+
+torch::Tensor to_tensor(const onnx::Tensor& t) {
+  return torch::from_blob(const_cast<float*>(t.data.data()), t.dims, torch::kFloat).clone();
+}
+
+// The backbone's parameters from an ONNX file (learn/onnx_io.h match_parameters: exact names, else Conv order),
+// keyed by the encoder's names; `fc.*` too when the file has both under those names with float data.
+std::map<std::string, torch::Tensor> onnx_tensors(const std::string& path, nn::Sequential& features) {
+  const onnx::Model model = onnx::read_model(path);
+  std::vector<onnx::ParamSpec> specs;
+  for (const auto& p : features->named_parameters(true))
+    specs.push_back({"features." + p.key(), p.value().sizes().vec()});
+  const std::vector<const onnx::Tensor*> found = onnx::match_parameters(model, specs, path);
+  std::map<std::string, torch::Tensor> src;
+  for (std::size_t i = 0; i < specs.size(); ++i) src[specs[i].name] = to_tensor(*found[i]);
+  for (const char* name : {"fc.weight", "fc.bias"})
+    if (const onnx::Tensor* t = model.find(name); t && t->has_data) src[name] = to_tensor(*t);
+  return src;
+}
+
+}  // namespace
+
+void VisualEncoderImpl::load_backbone(const std::string& path) {
+  if (!features) throw Error("visual.weights: backbone 'none' has no weights to load (" + path + ")");
+  if (!std::filesystem::exists(path)) throw Error(path + ": backbone weights file not found");
+  // ONNX by extension, or by content: a TorchScript file is a zip ("PK"), which no ModelProto starts like.
+  const bool is_onnx = std::filesystem::path(path).extension() == ".onnx" || onnx::looks_like_onnx(path);
+  const std::map<std::string, torch::Tensor> src = is_onnx ? onnx_tensors(path, features) : torchscript_tensors(path);
+  // Check everything first, then copy: a refused file leaves the encoder as it was.
+  std::vector<std::pair<torch::Tensor, torch::Tensor>> copies;
   for (auto& p : features->named_parameters(true)) {
     const std::string name = "features." + p.key();
     auto it = src.find(name);
@@ -191,15 +229,42 @@ void VisualEncoderImpl::load_backbone(const std::string& path) {
     if (it->second.sizes() != p.value().sizes())
       throw Error(path + ": parameter '" + name + "' has shape " + c10::str(it->second.sizes()) + ", expected " +
                   c10::str(p.value().sizes()));
-    p.value().copy_(it->second);
+    copies.emplace_back(p.value(), it->second);
   }
   // An optional `fc` (512 -> embedding) in the file replaces the random projection.
   auto w = src.find("fc.weight");
   auto b = src.find("fc.bias");
-  if (w != src.end() && b != src.end() && w->second.sizes() == fc->weight.sizes()) {
-    fc->weight.copy_(w->second);
-    fc->bias.copy_(b->second);
+  if (w != src.end() && b != src.end() && w->second.sizes() == fc->weight.sizes() &&
+      b->second.sizes() == fc->bias.sizes()) {
+    copies.emplace_back(fc->weight, w->second);
+    copies.emplace_back(fc->bias, b->second);
   }
+  torch::NoGradGuard ng;
+  for (auto& [dst, from] : copies) dst.copy_(from);
+}
+
+void VisualEncoderImpl::save_backbone(const std::string& path) {
+  if (!features) throw Error(path + ": backbone 'none' has no weights to save");
+  torch::NoGradGuard ng;
+  // The module tree mirrors the parameter names (features.<i>[.<child>].weight), as a scripted model has it.
+  std::function<torch::jit::Module(const nn::Module&, const std::string&)> to_jit = [&](const nn::Module& m,
+                                                                                     const std::string& qual) {
+    torch::jit::Module j(c10::QualifiedName("__torch__.gradnav." + qual));
+    for (const auto& p : m.named_parameters(false)) j.register_parameter(p.key(), p.value().detach().clone(), false);
+    for (const auto& c : m.named_children()) j.register_module(c.key(), to_jit(*c.value(), qual + "_" + c.key()));
+    return j;
+  };
+  torch::jit::Module root(c10::QualifiedName("__torch__.gradnav.VisualBackbone"));
+  root.register_module("features", to_jit(*features, "Features"));
+  root.register_module("fc", to_jit(*fc, "Fc"));
+  root.register_attribute("backbone", c10::StringType::get(), backbone_name);
+  const std::string tmp = path + ".tmp";
+  try {
+    root.save(tmp);
+  } catch (const std::exception& e) {
+    throw Error(path + ": cannot write the backbone weights (" + std::string(e.what()).substr(0, 200) + ")");
+  }
+  std::filesystem::rename(tmp, path);
 }
 
 // ------------------------------------------------------------------------------------------------ normalizer

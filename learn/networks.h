@@ -10,9 +10,10 @@
 //   VisualEncoder  frozen conv backbone -> average pool -> 512 -> frozen Linear -> e [N, 24]; input rgb
 //               [N, H, W, 3] in [0, 1]. Backbones: "small_cnn" (4 stride-2 convs, CPU-sized, frozen random, pooled
 //               to a 2 x 2 grid of 128 channels), "small_cnn_global" (512 channels, global average) and
-//               "squeezenet" (SqueezeNet 1.1 features; weights from a TorchScript file with torchvision's
-//               parameter names, e.g. features.3.squeeze.weight). No gradient reaches the pixels or the
-//               encoder (DESIGN §4).
+//               "squeezenet" (SqueezeNet 1.1 features; weights from a TorchScript or ONNX file with torchvision's
+//               parameter names, e.g. features.3.squeeze.weight, or an anonymous ONNX export). No gradient
+//               reaches the pixels or the encoder (DESIGN §4); weights come from init or a file
+//               (visual.weights; `gradnav pretrain-encoder` writes one for small_cnn).
 //   RunningMeanStd  per-feature running mean/variance (parallel merge, count init 1e-4, var init 1), normalize
 //               (x - mu) / sqrt(var + 1e-5), differentiable in x (reference §4.6).
 // All parameters and buffers are registered, so torch::save/torch::load of a module round-trips it.
@@ -79,9 +80,21 @@ struct VisualEncoderImpl : torch::nn::Module {
   // backbone: "small_cnn" | "small_cnn_global" | "squeezenet" | "none" (e = 0, for state-only tasks).
   VisualEncoderImpl(const std::string& backbone, int64_t embedding_dim);
   torch::Tensor forward(const torch::Tensor& rgb_nhwc);  // [N, H, W, 3] -> [N, embedding_dim], no grad
-  // Copies parameters from a TorchScript file whose named parameters include `features.*` with the backbone's
-  // names and shapes (torchvision's scripted squeezenet1_1 qualifies); throws gradnav::Error otherwise.
-  void load_backbone(const std::string& torchscript_path);
+  // The backbone's pooled features [N, 512] (what `fc` projects), with autograd where the parameters require
+  // it (encoder pretraining, learn/encoder_pretrain.h); forward() is fc(pooled()) without gradient.
+  torch::Tensor pooled(const torch::Tensor& rgb_nhwc);
+  // Copies the backbone's parameters (and an optional `fc` of the right shape) from a weights file:
+  //   TorchScript  named parameters `features.*` with the backbone's names and shapes (torchvision's scripted
+  //                squeezenet1_1 qualifies, and what save_backbone writes);
+  //   ONNX         (extension .onnx, or a file that starts like a ModelProto) initializers named like the
+  //                parameters (features.0.weight, or 0.weight from an export of `features` alone); where a name
+  //                is missing (anonymous exports, onnx::Conv_123), the weight/bias inputs of the graph's Conv
+  //                nodes in order, matched to the backbone's convs in order (learn/onnx_io.h). Every shape is
+  //                checked.
+  // Throws gradnav::Error naming the file and the parameter otherwise; nothing is changed then.
+  void load_backbone(const std::string& path);
+  // Writes the backbone (`features.*`) and `fc` as a TorchScript module that load_backbone reads.
+  void save_backbone(const std::string& path);
   std::string backbone_name;
   int64_t embedding_dim;
   bool grid = false;  // 2 x 2 average pooling instead of global
