@@ -1,7 +1,7 @@
 # libFuzzer targets for the file readers (docs/reliability.md; scripts/fuzz.sh builds and runs them).
 # Needs clang: configure with CXX=clang++ -DGRADNAV_FUZZ=ON. The readers' sources are compiled here, with
 # coverage instrumentation and ASan+UBSan, rather than linking the module libraries: a fuzz build then compiles
-# six files instead of the rasterizer, OMPL/Ceres code and LibTorch.
+# a few files instead of the rasterizer, OMPL/Ceres code and LibTorch.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "GRADNAV_FUZZ=ON needs clang for libFuzzer (configure with CXX=clang++)")
 endif()
@@ -16,13 +16,14 @@ add_library(gradnav_fuzz_readers STATIC
   ${_root}/render/splat_io.cpp ${_root}/render/gaussian_cloud.cpp ${_root}/render/camera.cpp
   ${_root}/render/scene.cpp ${_root}/render/yaml_util.cpp
   ${_root}/planning/trajectory.cpp
-  ${_root}/sim/quad_config.cpp ${_root}/sim/nav_env_config.cpp)
+  ${_root}/sim/quad_config.cpp ${_root}/sim/nav_env_config.cpp
+  ${_root}/learn/onnx_io.cpp)
 target_compile_options(gradnav_fuzz_readers PRIVATE ${_fuzz_compile})
 # OpenMP stays off: a serial reader is faster per input and deterministic; the pragmas only parallelize loops.
 target_compile_options(gradnav_fuzz_readers PRIVATE -Wno-unknown-pragmas)
 target_link_libraries(gradnav_fuzz_readers PUBLIC Eigen3::Eigen yaml-cpp)
 
-set(GRADNAV_FUZZ_TARGETS fuzz_ply fuzz_splat fuzz_scene_yaml fuzz_trajectory_csv fuzz_env_config)
+set(GRADNAV_FUZZ_TARGETS fuzz_ply fuzz_splat fuzz_scene_yaml fuzz_trajectory_csv fuzz_env_config fuzz_onnx)
 foreach(t IN LISTS GRADNAV_FUZZ_TARGETS)
   add_executable(${t} ${t}.cpp)
   target_compile_options(${t} PRIVATE ${_fuzz_compile})

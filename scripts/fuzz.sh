@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/, clang, ASan+UBSan) in build-fuzz and runs each for a bounded time.
-#   scripts/fuzz.sh [seconds per target, default 15] [target ...]     targets: ply splat scene_yaml trajectory_csv env_config
+#   scripts/fuzz.sh [seconds per target, default 15] [target ...]     targets: ply splat scene_yaml trajectory_csv env_config onnx
 # Seeds: tests/fuzz/corpus/<target>/ (read only). Inputs that reach new code go to build-fuzz/corpus/<target>/,
 # which persists between runs. A finding (crash, sanitizer report, a non-gradnav::Error exception, a timeout, an
 # allocation over the limits below) is saved to build-fuzz/findings/<target>/ and makes the script exit 1.
@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-15}
 shift || true
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(ply splat scene_yaml trajectory_csv env_config)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(ply splat scene_yaml trajectory_csv env_config onnx)
 BUILD_DIR=${GRADNAV_FUZZ_BUILD_DIR:-build-fuzz}
 # Inputs are at most a few KiB, so no reader has a reason to allocate 128 MiB at once or use 1 GiB in all.
 MALLOC_LIMIT_MB=${GRADNAV_FUZZ_MALLOC_LIMIT_MB:-128}
@@ -28,6 +28,7 @@ dict_of() {
     ply) echo fuzz/ply.dict ;;
     trajectory_csv) echo fuzz/csv.dict ;;
     scene_yaml | env_config) echo fuzz/yaml.dict ;;
+    onnx) echo fuzz/onnx.dict ;;
     *) echo "" ;;
   esac
 }
