@@ -33,15 +33,6 @@ using learn::ShacTrainer;
 using learn::TrainConfig;
 
 
-std::string fmt_duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "--";
-  char b[32];
-  const int t = int(s + 0.5);
-  if (t >= 3600) std::snprintf(b, sizeof b, "%dh%02dm", t / 3600, (t / 60) % 60);
-  else std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
-  return b;
-}
-
 const char* kCsvHeader =
     "epoch,mean_return,mean_length,success_rate,episodes,mean_step_reward,actor_loss,critic_loss,cenet_loss,"
     "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps";

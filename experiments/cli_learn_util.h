@@ -1,7 +1,10 @@
-// Helpers shared by the training command families (cli_learn.cpp, cli_experiment.cpp): text files in and out
-// (results written atomically: temp file + rename) and the training environment a config asks for.
+// Helpers shared by the training command families (cli_learn.cpp, cli_experiment.cpp, cli_encoder.cpp): text
+// files in and out (results written atomically: temp file + rename), the training environment a config asks
+// for, and durations for progress lines.
 #pragma once
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -30,6 +33,16 @@ inline void write_text_atomic(const std::string& path, const std::string& text) 
     f << text;
   }
   std::filesystem::rename(tmp, path);
+}
+
+// "3m07s", "1h02m"; "--" when unknown.
+inline std::string fmt_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--";
+  char b[32];
+  const int t = int(s + 0.5);
+  if (t >= 3600) std::snprintf(b, sizeof b, "%dh%02dm", t / 3600, (t / 60) % 60);
+  else std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
+  return b;
 }
 
 inline std::unique_ptr<learn::TrainEnv> make_env(const learn::TrainConfig& cfg) {

@@ -12,5 +12,6 @@ void register_render_commands(CLI::App& app);  // render
 void register_plan_commands(CLI::App& app);    // plan
 void register_learn_commands(CLI::App& app);   // train | eval
 void register_experiment_commands(CLI::App& app);  // experiment algorithms
+void register_encoder_commands(CLI::App& app);     // pretrain-encoder
 
 }  // namespace gradnav::cli

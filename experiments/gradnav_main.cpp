@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
 #ifdef GRADNAV_HAVE_LEARN
   gradnav::cli::register_learn_commands(app);
   gradnav::cli::register_experiment_commands(app);
+  gradnav::cli::register_encoder_commands(app);
 #endif
   try {
     app.parse(argc, argv);
