@@ -116,7 +116,7 @@ torch::Tensor ShacTrainer::step_features(const sim::Observation& o, torch::Tenso
   const int64_t n = o.obs.size(0);
   torch::Tensor e;
   if (!o.rgb.defined() || !visual_->features) e = torch::zeros({n, cfg_.embedding});
-  else if (cfg_.train_projection) e = visual_->project(visual_->backbone_features(o.rgb));  // graph to fc
+  else if (cfg_.train_projection) e = visual_->project(visual_->pooled(o.rgb));  // graph to fc
   else e = visual_->forward(o.rgb);
   if (e_out) *e_out = e;
   // The CENet history holds detached features: it is an input, not a path for the actor's gradient.
@@ -152,7 +152,7 @@ EpochStats ShacTrainer::train_epoch() {
     cur_.privileged = o.privileged;
     // A trained projection changed since e_cur_ was computed: recompute it (fresh graph to the new weights).
     if (cfg_.train_projection && cur_.rgb.defined() && visual_->features)
-      e_cur_ = visual_->project(visual_->backbone_features(cur_.rgb));
+      e_cur_ = visual_->project(visual_->pooled(cur_.rgb));
   }
   apply_lr();
   const torch::Tensor ma = rms_actor_->mean.clone(), va = rms_actor_->var.clone();
