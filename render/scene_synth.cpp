@@ -642,6 +642,16 @@ const std::vector<NamedScene>& named_scenes() {
        false,
        13,
        {}},
+      // Held out of the curriculum (experiment curriculum): a gate position between the trained ones and a
+      // distractor layout (seed) no training scene has.
+      {"gate_heldout",
+       {0, 0, 1.35},
+       {6.0, 0.5, 1.45},
+       {{4.0, 0.45, 1.35}, {6.0, 0.5, 1.45}},
+       {8.0, 0.5, 1.3},
+       false,
+       18,
+       {}},
       {"long_traj_mid",
        {0, 0, 1.25},
        {5.8, -0.1, 1.6},

@@ -4,6 +4,8 @@
 //
 // Named scenes (paper Sec. IV-C; coordinates from reference §6, training frame = W):
 //   gate_left, gate_mid, gate_right   gate at y ~ +1, 0, -1.2 m (x ~ 6 m), each with its own distractors
+//   gate_heldout                      gate at y = +0.5 m (x = 6 m) with a distractor layout of its own: never
+//                                     trained on by the curriculum, its in-task generalization test
 //   long_traj_mid, long_traj_right    the gate followed by unstructured obstacles along a ~20 m course with
 //                                     four waypoints
 // Room interior x in [-2, 14], y in [-3, 3], z in [0, 3] m; SceneSpec::bounds_W (the flyable box) is
