@@ -28,10 +28,12 @@ double mean_of(const std::deque<double>& d) {
 
 }  // namespace
 
-BpttTrainer::BpttTrainer(const TrainConfig& config, TrainEnv& env) : cfg_(config), env_(env) {
+BpttTrainer::BpttTrainer(const TrainConfig& config, TrainEnv& env)
+    : cfg_(config), env_(env), in_(config.policy_inputs()) {
   torch::set_num_threads(cfg_.num_threads);
   torch::manual_seed(cfg_.seed);
   obs_dim_ = env.obs_dim();
+  check_policy_inputs(in_, obs_dim_);
   const int64_t emb = cfg_.embedding, lat = cfg_.latent;
   step_dim_ = obs_dim_ + emb;
   actor_in_ = obs_dim_ + lat + emb;
@@ -58,6 +60,8 @@ Policy BpttTrainer::policy() const {
   p.visual = visual_;
   p.obs_rms = rms_actor_;
   p.use_rms = cfg_.obs_rms;
+  p.use_cenet = cfg_.cenet_enabled;
+  p.inputs = in_;
   p.history = cfg_.history;
   p.latent = cfg_.latent;
   return p;
@@ -73,8 +77,8 @@ torch::Tensor BpttTrainer::step_features(const sim::Observation& o, torch::Tenso
 }
 
 torch::Tensor BpttTrainer::act_eval(const sim::Observation& obs, torch::Tensor& history) {
-  return policy_act(actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled, obs.obs, obs.rgb,
-                    history);
+  return policy_act(actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled, obs.obs,
+                    in_.image(obs), history, in_);
 }
 
 EpochStats BpttTrainer::train_epoch() {
@@ -84,7 +88,7 @@ EpochStats BpttTrainer::train_epoch() {
   const double gamma = cfg_.gamma;
   torch::set_num_threads(cfg_.num_threads);
   if (!started_) {
-    cur_ = env_.reset();
+    cur_ = in_.view(env_.reset());
     hist_ = push(new_history(N), step_features(cur_, &e_cur_));
     lpf_prev_ = torch::zeros({N, 4});
     fresh_ = torch::ones({N}, torch::kBool);
@@ -93,7 +97,7 @@ EpochStats BpttTrainer::train_epoch() {
   env_.detach();
   {
     const sim::Observation& o = env_.observation();
-    cur_.obs = o.obs;
+    cur_.obs = in_.obs(o.obs);
     cur_.privileged = o.privileged;
   }
   set_lr(*actor_opt_, cfg_.lr_at(cfg_.actor_lr, epoch_));
@@ -117,6 +121,8 @@ EpochStats BpttTrainer::train_epoch() {
     const torch::Tensor a_f = cfg_.lpf >= 1.0 ? a
                               : torch::where(fresh_.unsqueeze(1), a, cfg_.lpf * a + (1.0 - cfg_.lpf) * lpf_prev_);
     sim::StepResult res = env_.step(a_f);
+    res.next = in_.view(res.next);
+    res.final = in_.view(res.final);
     const torch::Tensor r = res.reward.to(torch::kFloat);
     const torch::Tensor done = res.terminated.logical_or(res.truncated);
     const bool any_done = !res.finished.empty() || done.any().item<bool>();

@@ -37,6 +37,7 @@ class BpttTrainer {
 
   TrainConfig cfg_;
   TrainEnv& env_;
+  PolicyInputs in_;
   int64_t obs_dim_, actor_in_, step_dim_;
   Actor actor_{nullptr};
   CENet cenet_{nullptr};

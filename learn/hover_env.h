@@ -41,6 +41,7 @@ class HoverEnv : public TrainEnv {
   explicit HoverEnv(const HoverEnvConfig& config);
   ~HoverEnv() override;
   int num_envs() const override;
+  static constexpr int64_t kVelocityCol = 7;  // v_W in obs
   int64_t obs_dim() const override { return 14; }
   int64_t privileged_dim() const override { return 14; }
   sim::Observation reset() override;

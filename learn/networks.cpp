@@ -234,9 +234,10 @@ torch::Tensor RunningMeanStdImpl::normalize_with(const torch::Tensor& x, const t
 }
 
 torch::Tensor policy_act(Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms, bool use_cenet,
-                         const torch::Tensor& obs_in, const torch::Tensor& rgb, torch::Tensor& history) {
+                         const torch::Tensor& obs_in, const torch::Tensor& rgb, torch::Tensor& history,
+                         const PolicyInputs& inputs) {
   torch::NoGradGuard ng;
-  const torch::Tensor obs = obs_in.to(torch::kFloat);
+  const torch::Tensor obs = inputs.obs(obs_in.to(torch::kFloat));
   const int64_t n = obs.size(0);
   const torch::Tensor e = rgb.defined() && visual->features ? visual->forward(rgb) : torch::zeros({n, visual->embedding_dim});
   history = torch::cat({history.slice(1, 1), torch::cat({obs, e}, 1).unsqueeze(1)}, 1);
@@ -312,7 +313,7 @@ struct ScriptGen {
 }  // namespace
 
 void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms,
-                   bool use_cenet, int64_t obs_dim) {
+                   bool use_cenet, int64_t obs_dim, const PolicyInputs& inputs) {
   torch::NoGradGuard ng;
   torch::jit::Module m(c10::QualifiedName("__torch__.gradnav.Policy"));
   ScriptGen g{m, "", 0};
@@ -321,6 +322,12 @@ void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEn
                                       std::to_string(obs_dim) + " + embedding " + std::to_string(emb));
   g.code += "def forward(self, obs: Tensor, rgb: Tensor, history: Tensor) -> Tuple[Tensor, Tensor]:\n";
   g.line("n = obs.size(0)");
+  if (!inputs.velocity) {
+    check_policy_inputs(inputs, obs_dim);
+    torch::Tensor mask = torch::ones({obs_dim});
+    mask.slice(0, inputs.velocity_col, inputs.velocity_col + 3).zero_();
+    g.line("obs = obs * " + g.param(mask));
+  }
   if (visual->features) {
     g.line("x = rgb.permute([0, 3, 1, 2]).contiguous()");
     g.sequential("x", visual->features);
@@ -349,11 +356,15 @@ void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEn
   g.line("return torch.zeros([n, " + std::to_string(hist) + ", " + std::to_string(D) + "])");
   std::ostringstream contract;
   contract << "gradnav policy. forward(obs [N," << obs_dim << "] float32 raw o_t = [h, q_WB wxyz, v_W, u_t, u_{t-1}], "
-           << "rgb [N,H,W,3] float32 in [0,1] (backbone " << visual->backbone_name << "), history [N," << hist << ","
+           << (inputs.depth_image ? "rgb [N,H,W,3] float32 = depth (m) / " + std::to_string(inputs.depth_max) +
+                                        " clamped to [0,1] in all 3 channels"
+                                  : std::string("rgb [N,H,W,3] float32 in [0,1]"))
+           << " (backbone " << visual->backbone_name << "), history [N," << hist << ","
            << D << "] = last " << hist << " [o, e] oldest first, zeros at an episode start) -> (action [N,4] in "
            << "[-1,1] = (roll, pitch, yaw rate, thrust) before the trainer's low-pass filter, new history). "
            << "e in R^" << emb << ", z in R^" << lat << (use_cenet ? " (CENet mean)" : " (zeros: CENet off)")
-           << (rms ? ", inputs normalized with the stored running mean/std." : ", no normalization.");
+           << (rms ? ", inputs normalized with the stored running mean/std" : ", no normalization")
+           << (inputs.velocity ? "." : "; the velocity columns of obs are zeroed inside (velocity-ablated policy).");
   m.register_attribute("contract", c10::StringType::get(), contract.str());
   for (const auto& p : m.parameters()) p.set_requires_grad(false);
   try {

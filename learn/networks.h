@@ -23,6 +23,8 @@
 
 #include <torch/torch.h>
 
+#include "learn/policy_inputs.h"
+
 namespace gradnav::learn {
 
 // Linear -> ELU -> LayerNorm blocks, then a Linear output (reference §7.2/7.3).
@@ -100,22 +102,27 @@ struct RunningMeanStdImpl : torch::nn::Module {
 };
 TORCH_MODULE(RunningMeanStd);
 
-// The deterministic policy step (evaluation and export share it): f = [o, e(rgb)], history <- push(history, f)
-// (oldest dropped), z = CENet mu(history) (zeros when use_cenet is false), a = tanh(actor mu(norm([o, z, e]))).
-// obs [N, obs_dim] raw; rgb [N, H, W, 3] in [0, 1] or undefined (e = 0); history [N, H, obs_dim + e_dim].
-// rms may be null (no normalization). Returns a [N, 4] in [-1, 1], before the trainer's low-pass filter.
+// The deterministic policy step (evaluation and export share it): o = inputs.obs(obs) (velocity columns zeroed
+// when inputs.velocity is false), f = [o, e(image)], history <- push(history, f) (oldest dropped),
+// z = CENet mu(history) (zeros when use_cenet is false), a = tanh(actor mu(norm([o, z, e]))).
+// obs [N, obs_dim] raw; image [N, H, W, 3] in [0, 1] = inputs.image(observation) (rgb, or the scaled depth) or
+// undefined (e = 0); history [N, H, obs_dim + e_dim]. rms may be null (no normalization). Returns a [N, 4] in
+// [-1, 1], before the trainer's low-pass filter.
 torch::Tensor policy_act(Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms, bool use_cenet,
-                         const torch::Tensor& obs, const torch::Tensor& rgb, torch::Tensor& history);
+                         const torch::Tensor& obs, const torch::Tensor& image, torch::Tensor& history,
+                         const PolicyInputs& inputs = {});
 
 // Writes the policy (visual encoder + CENet + actor + normalizer) as one TorchScript module, loadable with
 // torch.jit.load (Python) or torch::jit::load (C++):
-//   forward(obs: Tensor[N, obs_dim] float32, rgb: Tensor[N, H, W, 3] float32 in [0, 1], history: Tensor[N, H, D])
-//       -> (action Tensor[N, 4] in [-1, 1], new_history Tensor[N, H, D])    exactly policy_act above
+//   forward(obs: Tensor[N, obs_dim] float32 raw, rgb: Tensor[N, H, W, 3] float32 in [0, 1], history: Tensor[N, H, D])
+//       -> (action Tensor[N, 4] in [-1, 1], new_history Tensor[N, H, D])    exactly policy_act above; the module
+//       zeroes the velocity columns itself (inputs.velocity false); with inputs.depth_image `rgb` is the image
+//       PolicyInputs::image makes (depth / depth_max in [0, 1], 3 channels)
 //   initial_history(n: int) -> Tensor[n, H, D] of zeros (a new episode)
 //   attribute `contract` (str): this contract with the dimensions filled in.
 // Supported backbones: small_cnn, squeezenet, none (rgb is then ignored). Throws gradnav::Error on write failure.
 void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms,
-                   bool use_cenet, int64_t obs_dim);
+                   bool use_cenet, int64_t obs_dim, const PolicyInputs& inputs = {});
 
 // Parameter count of a module (tests, logs).
 int64_t num_parameters(torch::nn::Module& m);

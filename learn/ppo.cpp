@@ -62,10 +62,12 @@ PpoConfig PpoConfig::parse(const std::string& text, const std::string& file) {
   return from_yaml(yaml::Reader{node, file, ""});
 }
 
-PpoTrainer::PpoTrainer(const PpoConfig& config, TrainEnv& env) : cfg_(config), tc_(cfg_.train), env_(env) {
+PpoTrainer::PpoTrainer(const PpoConfig& config, TrainEnv& env)
+    : cfg_(config), tc_(cfg_.train), env_(env), in_(tc_.policy_inputs()) {
   torch::set_num_threads(tc_.num_threads);
   torch::manual_seed(tc_.seed);
   obs_dim_ = env.obs_dim();
+  check_policy_inputs(in_, obs_dim_);
   priv_dim_ = env.privileged_dim();
   const int64_t emb = tc_.embedding, lat = tc_.latent;
   step_dim_ = obs_dim_ + emb;
@@ -96,6 +98,8 @@ Policy PpoTrainer::policy() const {
   p.visual = visual_;
   p.obs_rms = rms_actor_;
   p.use_rms = tc_.obs_rms;
+  p.use_cenet = tc_.cenet_enabled;
+  p.inputs = in_;
   p.history = tc_.history;
   p.latent = tc_.latent;
   return p;
@@ -111,8 +115,8 @@ torch::Tensor PpoTrainer::step_features(const sim::Observation& o, torch::Tensor
 }
 
 torch::Tensor PpoTrainer::act_eval(const sim::Observation& obs, torch::Tensor& history) {
-  return policy_act(actor_, cenet_, visual_, tc_.obs_rms ? &rms_actor_ : nullptr, tc_.cenet_enabled, obs.obs, obs.rgb,
-                    history);
+  return policy_act(actor_, cenet_, visual_, tc_.obs_rms ? &rms_actor_ : nullptr, tc_.cenet_enabled, obs.obs,
+                    in_.image(obs), history, in_);
 }
 
 torch::Tensor PpoTrainer::log_prob(const torch::Tensor& x, const torch::Tensor& u) {
@@ -147,7 +151,7 @@ PpoStats PpoTrainer::train_iteration() {
     // ---- rollout without simulator gradients
     torch::NoGradGuard ng;
     if (!started_) {
-      cur_ = env_.reset();
+      cur_ = in_.view(env_.reset());
       hist_ = push(new_history(N), step_features(cur_, &e_cur_));
       lpf_prev_ = torch::zeros({N, 4});
       fresh_ = torch::ones({N}, torch::kBool);
@@ -156,7 +160,7 @@ PpoStats PpoTrainer::train_iteration() {
     env_.detach();
     {
       const sim::Observation& o = env_.observation();
-      cur_.obs = o.obs;
+      cur_.obs = in_.obs(o.obs);
       cur_.privileged = o.privileged;
     }
     for (int i = 0; i < T; ++i) {
@@ -171,6 +175,8 @@ PpoStats PpoTrainer::train_iteration() {
                                     ? a
                                     : torch::where(fresh_.unsqueeze(1), a, tc_.lpf * a + (1.0 - tc_.lpf) * lpf_prev_);
       sim::StepResult res = env_.step(a_f);
+      res.next = in_.view(res.next);
+      res.final = in_.view(res.final);
       torch::Tensor r = res.reward.to(torch::kFloat) * cfg_.reward_scale;
       const torch::Tensor done = res.terminated.logical_or(res.truncated);
       const bool any_done = !res.finished.empty() || done.any().item<bool>();

@@ -78,6 +78,7 @@ class PpoTrainer {
   PpoConfig cfg_;
   const TrainConfig& tc_;
   TrainEnv& env_;
+  PolicyInputs in_;
   int64_t obs_dim_, priv_dim_, actor_in_, critic_in_, step_dim_;
   Actor actor_{nullptr};
   Critic critic_{nullptr};

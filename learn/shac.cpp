@@ -58,10 +58,12 @@ double mean_of(const std::deque<double>& d) {
 
 }  // namespace
 
-ShacTrainer::ShacTrainer(const TrainConfig& config, TrainEnv& env) : cfg_(config), env_(env) {
+ShacTrainer::ShacTrainer(const TrainConfig& config, TrainEnv& env)
+    : cfg_(config), env_(&env), in_(config.policy_inputs()) {
   torch::set_num_threads(cfg_.num_threads);
   torch::manual_seed(cfg_.seed);
   obs_dim_ = env.obs_dim();
+  check_policy_inputs(in_, obs_dim_);
   priv_dim_ = env.privileged_dim();
   const int64_t emb = cfg_.embedding, lat = cfg_.latent;
   step_dim_ = obs_dim_ + emb;
@@ -96,6 +98,8 @@ Policy ShacTrainer::policy() const {
   p.visual = visual_;
   p.obs_rms = rms_actor_;
   p.use_rms = cfg_.obs_rms;
+  p.use_cenet = cfg_.cenet_enabled;
+  p.inputs = in_;
   p.history = cfg_.history;
   p.latent = cfg_.latent;
   return p;
@@ -111,31 +115,47 @@ torch::Tensor ShacTrainer::step_features(const sim::Observation& o, torch::Tenso
 }
 
 void ShacTrainer::apply_lr() {
-  set_lr(*actor_opt_, cfg_.lr_at(cfg_.actor_lr, epoch_));
-  set_lr(*critic_opt_, cfg_.lr_at(cfg_.critic_lr, epoch_));
-  set_lr(*cenet_opt_, cfg_.lr_at(cfg_.cenet_lr, epoch_));
+  const int e = epoch_ - schedule_start_;
+  set_lr(*actor_opt_, cfg_.lr_at(cfg_.actor_lr, e, schedule_length_));
+  set_lr(*critic_opt_, cfg_.lr_at(cfg_.critic_lr, e, schedule_length_));
+  set_lr(*cenet_opt_, cfg_.lr_at(cfg_.cenet_lr, e, schedule_length_));
+}
+
+void ShacTrainer::set_env(TrainEnv& env, int schedule_epochs) {
+  if (env.obs_dim() != obs_dim_ || env.privileged_dim() != priv_dim_)
+    throw Error("set_env: the new env's observation sizes (" + std::to_string(env.obs_dim()) + ", " +
+                std::to_string(env.privileged_dim()) + ") differ from the trainer's (" + std::to_string(obs_dim_) +
+                ", " + std::to_string(priv_dim_) + ")");
+  env_ = &env;
+  started_ = false;
+  schedule_start_ = epoch_;
+  schedule_length_ = std::max(0, schedule_epochs);
+  ep_returns_.clear();
+  ep_lengths_.clear();
+  ep_success_.clear();
+  best_return_ = -1e300;
 }
 
 EpochStats ShacTrainer::train_epoch() {
   const double t0 = now_s();
   const int T = cfg_.horizon;
-  const int64_t N = env_.num_envs();
+  const int64_t N = env_->num_envs();
   const double gamma = cfg_.gamma;
   torch::set_num_threads(cfg_.num_threads);
 
   if (!started_) {
-    cur_ = env_.reset();
+    cur_ = in_.view(env_->reset());
     torch::Tensor f = step_features(cur_, &e_cur_);
     hist_ = push(new_history(N), f);
     lpf_prev_ = torch::zeros({N, 4});
     fresh_ = torch::ones({N}, torch::kBool);
     started_ = true;
   }
-  env_.detach();
+  env_->detach();
   {
     // Keep the images/features of the carried observation; take the detached tensors from the env.
-    const sim::Observation& o = env_.observation();
-    cur_.obs = o.obs;
+    const sim::Observation& o = env_->observation();
+    cur_.obs = in_.obs(o.obs);
     cur_.privileged = o.privileged;
   }
   apply_lr();
@@ -163,7 +183,9 @@ EpochStats ShacTrainer::train_epoch() {
     const torch::Tensor a = actor_->act(norm_a(xa), true, gen_);
     const torch::Tensor a_f = cfg_.lpf >= 1.0 ? a
                               : torch::where(fresh_.unsqueeze(1), a, cfg_.lpf * a + (1.0 - cfg_.lpf) * lpf_prev_);
-    sim::StepResult res = env_.step(a_f);
+    sim::StepResult res = env_->step(a_f);
+    res.next = in_.view(res.next);
+    res.final = in_.view(res.final);
     const torch::Tensor r = res.reward.to(torch::kFloat);
     const torch::Tensor done = res.terminated.logical_or(res.truncated);
     const bool any_done = !res.finished.empty() || done.any().item<bool>();
@@ -316,7 +338,7 @@ EpochStats ShacTrainer::train_epoch() {
   st.mean_length = mean_of(ep_lengths_);
   st.success_rate = mean_of(ep_success_);
   st.episodes = episodes_;
-  st.lr = cfg_.lr_at(cfg_.actor_lr, epoch_ - 1);
+  st.lr = cfg_.lr_at(cfg_.actor_lr, epoch_ - 1 - schedule_start_, schedule_length_);
   st.mean_step_reward = reward_sum / double(T * N);
   st.seconds = now_s() - t0;
   st.fps = double(T * N) / std::max(1e-9, st.seconds);
@@ -325,13 +347,13 @@ EpochStats ShacTrainer::train_epoch() {
 }
 
 torch::Tensor ShacTrainer::act_eval(const sim::Observation& obs, torch::Tensor& history) {
-  return policy_act(actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled, obs.obs, obs.rgb,
-                    history);
+  return policy_act(actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled, obs.obs,
+                    in_.image(obs), history, in_);
 }
 
 void ShacTrainer::export_policy(const std::string& path) {
   learn::export_policy(path, actor_, cenet_, visual_, cfg_.obs_rms ? &rms_actor_ : nullptr, cfg_.cenet_enabled,
-                       obs_dim_);
+                       obs_dim_, in_);
 }
 
 // ------------------------------------------------------------------------------------------------ checkpoints
@@ -385,7 +407,8 @@ void ShacTrainer::save(const std::string& path) const {
   ar.write("ep_success", deque_tensor(ep_success_));
   ar.write("gen_state", gen_.get_state());
   ar.write("config_yaml", text_tensor(config_text_));
-  const std::vector<at::Tensor> env_state = env_.state_tensors();
+  ar.write("schedule", torch::tensor({int64_t(schedule_start_), int64_t(schedule_length_)}));
+  const std::vector<at::Tensor> env_state = env_->state_tensors();
   const bool carry = started_ && !env_state.empty();
   ar.write("carry", torch::tensor({int64_t(carry), int64_t(env_state.size())}));
   if (carry) {
@@ -470,17 +493,25 @@ void ShacTrainer::load_impl(const std::string& path) {
   ep_lengths_ = tensor_deque(read_tensor(ar, "ep_lengths"));
   ep_success_ = tensor_deque(read_tensor(ar, "ep_success"));
   gen_.set_state(read_tensor(ar, "gen_state"));
+  {
+    torch::Tensor sched;  // absent in checkpoints written before set_env existed
+    schedule_start_ = schedule_length_ = 0;
+    if (ar.try_read("schedule", sched) && sched.numel() == 2) {
+      schedule_start_ = int(sched[0].item<int64_t>());
+      schedule_length_ = int(sched[1].item<int64_t>());
+    }
+  }
   const torch::Tensor carry = read_tensor(ar, "carry");
   started_ = false;
   if (carry[0].item<int64_t>() != 0) {
     std::vector<at::Tensor> env_state(size_t(carry[1].item<int64_t>()));
     for (std::size_t k = 0; k < env_state.size(); ++k) env_state[k] = read_tensor(ar, "env_state_" + std::to_string(k));
-    if (env_.load_state_tensors(env_state)) {
+    if (env_->load_state_tensors(env_state)) {
       hist_ = read_tensor(ar, "hist");
       e_cur_ = read_tensor(ar, "e_cur");
       lpf_prev_ = read_tensor(ar, "lpf_prev");
       fresh_ = read_tensor(ar, "fresh").to(torch::kBool);
-      cur_ = env_.observation();
+      cur_ = in_.view(env_->observation());
       if (!cur_.rgb.defined()) {
         torch::Tensor rgb;
         if (ar.try_read("cur_rgb", rgb)) cur_.rgb = rgb;

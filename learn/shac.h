@@ -53,6 +53,8 @@ struct Policy {
   VisualEncoder visual{nullptr};
   RunningMeanStd obs_rms{nullptr};  // actor input [o, z, e]
   bool use_rms = true;
+  bool use_cenet = true;            // false: z = 0
+  PolicyInputs inputs;              // what the policy sees of an observation
   int history = 5, latent = 16;
 };
 
@@ -63,12 +65,20 @@ class ShacTrainer {
 
   EpochStats train_epoch();
   int epoch() const { return epoch_; }
+  // Continues training on another environment (the paper's curriculum, Sec. III-C.5): the next epoch restarts the
+  // rollouts from env.reset(); networks, optimizers, normalizers and the epoch count are kept; the learning-rate
+  // schedule restarts at its initial value and runs over `schedule_epochs` epochs from here (0 = max_epochs);
+  // the episode statistics (the 100-episode window of mean_return, best_mean_return) start afresh. The env must
+  // have the same observation sizes (gradnav::Error otherwise) and outlive its use; num_envs may differ.
+  void set_env(TrainEnv& env, int schedule_epochs = 0);
+  TrainEnv& env() { return *env_; }
   const TrainConfig& config() const { return cfg_; }
   Policy policy() const;
   double best_mean_return() const { return best_return_; }
 
-  // Deterministic action for an observation batch, updating the given history [N, H, D] in place
-  // (evaluation: call reset_history for envs that start a new episode). Returns [N, 4] in [-1, 1].
+  // Deterministic action for an observation batch (raw, as the env returns it: the config's PolicyInputs are
+  // applied here), updating the given history [N, H, D] in place (evaluation: zero the rows of envs that start
+  // a new episode). Returns [N, 4] in [-1, 1].
   torch::Tensor act_eval(const sim::Observation& obs, torch::Tensor& history);
   torch::Tensor new_history(int64_t n) const;
   // The policy as one TorchScript module (learn/networks.h export_policy has the contract).
@@ -87,7 +97,9 @@ class ShacTrainer {
   void load_impl(const std::string& path);
 
   TrainConfig cfg_;
-  TrainEnv& env_;
+  TrainEnv* env_;
+  PolicyInputs in_;
+  int schedule_start_ = 0, schedule_length_ = 0;  // lr schedule: epochs since its (re)start, its length (0 = max)
   int64_t obs_dim_, priv_dim_, actor_in_, critic_in_, step_dim_;
   Actor actor_{nullptr};
   Critic critic_{nullptr}, target_critic_{nullptr};

@@ -1,5 +1,6 @@
 #include "learn/train_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -29,8 +30,9 @@ void ri(const yaml::Reader& r, const char* key, int* v, int lo, int hi) {
 
 }  // namespace
 
-double TrainConfig::lr_at(double lr0, int epoch) const {
-  const double f = max_epochs > 0 ? double(epoch) / double(max_epochs) : 0.0;
+double TrainConfig::lr_at(double lr0, int epoch, int length) const {
+  const int n = length > 0 ? length : max_epochs;
+  const double f = n > 0 ? std::min(1.0, double(epoch) / double(n)) : 0.0;
   if (lr_schedule == "cosine") return lr_min + (lr0 - lr_min) * 0.5 * (1.0 + std::cos(M_PI * f));
   if (lr_schedule == "linear") return lr_min + (lr0 - lr_min) * (1.0 - f);
   return lr0;
@@ -38,7 +40,8 @@ double TrainConfig::lr_at(double lr0, int epoch) const {
 
 TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   root.check_keys({"seed", "num_threads", "max_epochs", "horizon", "gamma", "lambda", "lpf", "obs_rms",
-                   "save_interval", "actor", "critic", "cenet", "visual", "optim", "eval", "env", "task", "hover"});
+                   "save_interval", "actor", "critic", "cenet", "visual", "observation", "optim", "eval", "env", "task",
+                   "hover"});
   TrainConfig c;
   if (root.has("seed")) c.seed = std::uint64_t(root.child("seed").as_int_in(0, 2147483647));
   ri(root, "num_threads", &c.num_threads, 1, 256);
@@ -81,7 +84,7 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   }
   if (root.has("visual")) {
     const yaml::Reader r = root.child("visual");
-    r.check_keys({"backbone", "weights", "embedding"});
+    r.check_keys({"backbone", "weights", "embedding", "input"});
     c.backbone = r.get("backbone", c.backbone);
     if (c.backbone != "small_cnn" && c.backbone != "small_cnn_global" && c.backbone != "squeezenet" &&
         c.backbone != "none")
@@ -93,6 +96,14 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
         c.backbone_weights = (fs::path(r.file).parent_path() / c.backbone_weights).lexically_normal().string();
     }
     ri(r, "embedding", &c.embedding, 1, 4096);
+    c.visual_input = r.get("input", c.visual_input);
+    if (c.visual_input != "rgb" && c.visual_input != "depth")
+      r.child("input").fail("expected rgb or depth, got '" + c.visual_input + "'");
+  }
+  if (root.has("observation")) {
+    const yaml::Reader r = root.child("observation");
+    r.check_keys({"velocity"});
+    c.obs_velocity = r.get("velocity", c.obs_velocity);
   }
   if (root.has("optim")) {
     const yaml::Reader r = root.child("optim");
@@ -121,6 +132,15 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   if (root.has("env")) c.env = sim::NavEnvConfig::from_yaml(root.child("env"));
   if (root.has("hover")) c.hover = HoverEnvConfig::from_yaml(root.child("hover"));
   return c;
+}
+
+PolicyInputs TrainConfig::policy_inputs() const {
+  PolicyInputs in;
+  in.velocity = obs_velocity;
+  in.velocity_col = task == "hover" ? HoverEnv::kVelocityCol : sim::obs_layout::kVelocity;
+  in.depth_image = visual_input == "depth";
+  in.depth_max = env.render.depth_max;
+  return in;
 }
 
 TrainConfig TrainConfig::load(const std::string& path) { return from_yaml(yaml::reader(path)); }

@@ -15,7 +15,13 @@
 //   critic: {units: [512, 256, 128], lr: 1e-4, iterations: 16, num_batch: 4, target_alpha: 0.2}
 //   cenet:  {enabled: true, history: 5, latent: 16, encoder_units: [256, 256, 256],
 //            decoder_units: [32, 64, 128, 256], kl_weight: 1.0, lr: 5e-4, weight_decay: 1e-2, iterations: 1}
-//   visual: {backbone: small_cnn, weights: "", embedding: 24}   # small_cnn | small_cnn_global | squeezenet | none
+//   visual: {backbone: small_cnn, weights: "", embedding: 24, input: rgb}
+//                            # backbone: small_cnn | small_cnn_global | squeezenet | none (e_t = 0: the paper's
+//                            # "w/o visual obs." ablation); input: rgb | depth (the env's depth / render.depth_max,
+//                            # replicated to 3 channels, into the same frozen backbone: "w/o RGB; w/ depth")
+//   observation: {velocity: true}   # false: o_t's velocity columns are zeroed wherever the actor and CENet see
+//                            # them ("w/o velocity"); the critic's s_t keeps them. learn/policy_inputs.h
+//                            # (cenet.enabled: false is the "w/o CENet" ablation: z_t = 0)
 //   optim:  {betas: [0.7, 0.95], weight_decay: 5e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1e-5}
 //                            # lr_schedule: cosine | linear | constant, applied to all optimizers per epoch
 //   eval:   {num_envs: 10, seed: 1000}
@@ -29,6 +35,7 @@
 #include <vector>
 
 #include "learn/hover_env.h"
+#include "learn/policy_inputs.h"
 #include "render/yaml_util.h"
 #include "sim/nav_env_config.h"
 
@@ -68,6 +75,9 @@ struct TrainConfig {
   std::string backbone = "small_cnn";
   std::string backbone_weights;  // absolute after from_yaml; "" = frozen random
   int embedding = 24;
+  std::string visual_input = "rgb";  // rgb | depth
+
+  bool obs_velocity = true;
 
   double beta1 = 0.7, beta2 = 0.95;
   double weight_decay = 5e-3;
@@ -82,8 +92,11 @@ struct TrainConfig {
   sim::NavEnvConfig env;
   HoverEnvConfig hover;
 
-  // The learning rate at the start of `epoch` for base rate lr0.
-  double lr_at(double lr0, int epoch) const;
+  // The learning rate at the start of `epoch` for base rate lr0, over a schedule of `length` epochs
+  // (0 = max_epochs).
+  double lr_at(double lr0, int epoch, int length = 0) const;
+  // What the actor and CENet see of an observation (the ablation switches above).
+  PolicyInputs policy_inputs() const;
 
   static TrainConfig from_yaml(const yaml::Reader& root);
   static TrainConfig load(const std::string& path);
