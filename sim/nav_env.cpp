@@ -83,13 +83,20 @@ struct NavEnv::NoiseGen {
 
 // ------------------------------------------------------------------------------------------------ construction
 
+LoadedScene load_scene(const NavEnvConfig& config) {
+  LoadedScene s;
+  s.spec = SceneSpec::load(resolve_scene(config.scene, config.scene_cache_dir));
+  s.cloud_W = read_splat_file(s.spec.splat_path);
+  if (s.spec.has_transform())
+    s.cloud_W.transform(s.spec.transform_scale, s.spec.transform_rotation.toRotationMatrix(),
+                        s.spec.transform_translation);
+  return s;
+}
+
 NavEnv::NavEnv(const NavEnvConfig& config) : cfg_(config), dynamics_(config.dynamics, config.seed * 7919 + 1) {
-  const std::string yaml = resolve_scene(cfg_.scene, cfg_.scene_cache_dir);
-  spec_ = SceneSpec::load(yaml);
-  GaussianCloud cloud = read_splat_file(spec_.splat_path);
-  if (spec_.has_transform())
-    cloud.transform(spec_.transform_scale, spec_.transform_rotation.toRotationMatrix(), spec_.transform_translation);
-  init(cloud, std::nullopt);
+  LoadedScene scene = load_scene(cfg_);
+  spec_ = std::move(scene.spec);
+  init(scene.cloud_W, std::nullopt);
 }
 
 NavEnv::NavEnv(const NavEnvConfig& config, const SceneSpec& spec, const GaussianCloud& cloud_W,

@@ -111,9 +111,17 @@ struct StepResult {
   std::vector<EpisodeSummary> finished;  // episodes that ended this step
 };
 
+// A scene as NavEnv loads it: config.scene resolved (a named scene is synthesized on first use), its YAML read,
+// the splat read and transformed into W.
+struct LoadedScene {
+  SceneSpec spec;
+  GaussianCloud cloud_W;
+};
+LoadedScene load_scene(const NavEnvConfig& config);
+
 class NavEnv {
  public:
-  // Resolves and loads config.scene, builds the obstacle index and the reference trajectory, resets all envs.
+  // load_scene(config), then builds the obstacle index and the reference trajectory, resets all envs.
   explicit NavEnv(const NavEnvConfig& config);
   // The same with a scene already in memory (cloud in W); `reference` overrides config.reference.
   NavEnv(const NavEnvConfig& config, const SceneSpec& spec, const GaussianCloud& cloud_W,
