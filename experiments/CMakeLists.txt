@@ -10,9 +10,13 @@ endif()
 add_executable(gradnav ${GRADNAV_CLI_SOURCES})
 target_link_libraries(gradnav PRIVATE ${GRADNAV_CLI_LIBS})
 if(TARGET gradnav_learn)
-  target_sources(gradnav PRIVATE cli_learn.cpp cli_experiment.cpp)
+  # Training commands and the shared train/eval library (run_lib).
+  target_sources(gradnav PRIVATE cli_learn.cpp cli_experiment.cpp run_lib.cpp)
   target_link_libraries(gradnav PRIVATE gradnav_learn)
   target_compile_definitions(gradnav PRIVATE GRADNAV_HAVE_LEARN=1)
+  # These sources include <torch/torch.h> (~20 s each to parse): precompile it once for them.
+  target_precompile_headers(gradnav PRIVATE <torch/torch.h>)
+  set_source_files_properties(${GRADNAV_CLI_SOURCES} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 
 add_executable(bench_render bench_render.cpp)

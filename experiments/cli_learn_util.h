@@ -32,9 +32,13 @@ inline void write_text_atomic(const std::string& path, const std::string& text) 
   std::filesystem::rename(tmp, path);
 }
 
+// sim::NavEnv(config), with the scene and its planned reference trajectory loaded once per process and scene
+// (experiment programs build many envs of the same scenes; planning is the slow part). Defined in run_lib.cpp.
+std::unique_ptr<sim::NavEnv> make_nav_env(const sim::NavEnvConfig& config);
+
 inline std::unique_ptr<learn::TrainEnv> make_env(const learn::TrainConfig& cfg) {
   if (cfg.task == "hover") return std::make_unique<learn::HoverEnv>(cfg.hover);
-  return std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
+  return std::make_unique<learn::NavEnvAdapter>(make_nav_env(cfg.env));
 }
 
 }  // namespace gradnav::cli
