@@ -10,13 +10,16 @@ endif()
 add_executable(gradnav ${GRADNAV_CLI_SOURCES})
 target_link_libraries(gradnav PRIVATE ${GRADNAV_CLI_LIBS})
 if(TARGET gradnav_learn)
-  # Training commands and the shared train/eval library (run_lib).
-  target_sources(gradnav PRIVATE cli_learn.cpp cli_experiment.cpp run_lib.cpp)
+  # Training commands, the shared train/eval library (run_lib) and the paper-experiment programs (exp_*.cpp).
+  target_sources(gradnav PRIVATE cli_learn.cpp cli_experiment.cpp run_lib.cpp exp_common.cpp exp_ablation.cpp
+                                 exp_curriculum.cpp exp_latent_pca.cpp exp_trajectories.cpp)
   target_link_libraries(gradnav PRIVATE gradnav_learn)
   target_compile_definitions(gradnav PRIVATE GRADNAV_HAVE_LEARN=1)
   # These sources include <torch/torch.h> (~20 s each to parse): precompile it once for them.
   target_precompile_headers(gradnav PRIVATE <torch/torch.h>)
   set_source_files_properties(${GRADNAV_CLI_SOURCES} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  # GCC 12 reports false -Wmaybe-uninitialized inside Eigen's AVX-512 packet code (the PCA's SVD and reductions).
+  set_source_files_properties(exp_latent_pca.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
 
 add_executable(bench_render bench_render.cpp)

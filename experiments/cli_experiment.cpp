@@ -451,6 +451,10 @@ void register_experiment_commands(CLI::App& app) {
     exp->require_subcommand(1);
   }
   register_algorithms(*exp);
+  register_exp_ablation(*exp);
+  register_exp_curriculum(*exp);
+  register_exp_latent_pca(*exp);
+  register_exp_trajectories(*exp);
 }
 
 }  // namespace gradnav::cli

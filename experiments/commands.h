@@ -11,6 +11,12 @@ void register_scene_commands(CLI::App& app);   // scene make | info | validate
 void register_render_commands(CLI::App& app);  // render
 void register_plan_commands(CLI::App& app);    // plan
 void register_learn_commands(CLI::App& app);   // train | eval
-void register_experiment_commands(CLI::App& app);  // experiment algorithms
+void register_experiment_commands(CLI::App& app);  // experiment algorithms | ablation | curriculum | ...
+
+// The paper-experiment programs, one per exp_<name>.cpp, each adding `<name>` to the `experiment` command.
+void register_exp_ablation(CLI::App& experiment);
+void register_exp_curriculum(CLI::App& experiment);
+void register_exp_latent_pca(CLI::App& experiment);
+void register_exp_trajectories(CLI::App& experiment);
 
 }  // namespace gradnav::cli

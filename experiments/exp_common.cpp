@@ -1,0 +1,169 @@
+#include "experiments/exp_common.h"
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "experiments/cli_learn_util.h"
+#include "experiments/run_lib.h"
+#include "render/error.h"
+
+namespace gradnav::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+YAML::Node merge(YAML::Node base, const YAML::Node& over) {
+  if (!base.IsMap() || !over.IsMap()) return YAML::Clone(over);
+  for (const auto& kv : over) {
+    const std::string key = kv.first.Scalar();
+    if (base[key] && base[key].IsMap() && kv.second.IsMap()) base[key] = merge(base[key], kv.second);
+    else base[key] = YAML::Clone(kv.second);
+  }
+  return base;
+}
+
+}  // namespace
+
+const char* const kTinyOverrides = R"({max_epochs: 2, horizon: 8, save_interval: 0,
+  critic: {iterations: 2}, eval: {num_envs: 2},
+  env: {num_envs: 4, episode_length: 40}})";
+
+RunConfig compose_config(const std::string& base_path, const std::vector<std::string>& overrides,
+                         const std::string& what) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(read_text(base_path));
+  } catch (const YAML::Exception& e) {
+    throw Error(base_path + ": " + e.what());
+  }
+  if (node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
+  std::string notes = "# " + what + ": " + base_path + " with\n";
+  for (const std::string& o : overrides) {
+    YAML::Node on;
+    try {
+      on = YAML::Load(o);
+    } catch (const YAML::Exception& e) {
+      throw Error(what + ": override '" + o + "': " + e.what());
+    }
+    if (!on.IsMap()) throw Error(what + ": override '" + o + "' is not a YAML mapping");
+    node = merge(node, on);
+    std::string one;  // on one line, runs of white space collapsed
+    for (char c : o)
+      if (!std::isspace(static_cast<unsigned char>(c))) one += c;
+      else if (!one.empty() && one.back() != ' ') one += ' ';
+    notes += "#   " + one + "\n";
+  }
+  YAML::Emitter e;
+  e << node;
+  RunConfig rc;
+  rc.text = notes + e.c_str() + "\n";
+  rc.cfg = learn::TrainConfig::parse(rc.text, base_path);
+  return rc;
+}
+
+void add_experiment_options(CLI::App* cmd, ExperimentArgs& a, const std::string& budget_help) {
+  cmd->add_option("--budget", a.budget, budget_help)->check(CLI::IsMember({"tiny", "small", "paper"}));
+  cmd->add_option("--config", a.config,
+                  "Base experiment YAML (default: experiments/configs/default.yaml; paper.yaml for --budget paper)");
+  cmd->add_option("-o,--out", a.out, "Results folder (default results/<experiment>/<budget>)");
+  cmd->add_flag("-q,--quiet", a.quiet, "No per-epoch progress lines");
+}
+
+std::string base_config_path(const ExperimentArgs& a) {
+  const std::string p = !a.config.empty() ? a.config
+                        : a.budget == "paper" ? "experiments/configs/paper.yaml"
+                                              : "experiments/configs/default.yaml";
+  if (!fs::is_regular_file(p))
+    throw Error(p + ": base config not found (run from the repository root, or give --config)");
+  return p;
+}
+
+std::string output_dir(const ExperimentArgs& a, const std::string& name) {
+  return a.out.empty() ? "results/" + name + "/" + a.budget : a.out;
+}
+
+std::string Table::markdown() const {
+  std::ostringstream s;
+  s << "|";
+  for (const std::string& h : header) s << " " << h << " |";
+  s << "\n|";
+  for (std::size_t i = 0; i < header.size(); ++i) s << "---|";
+  s << "\n";
+  for (const auto& r : rows) {
+    s << "|";
+    for (const std::string& c : r) s << " " << c << " |";
+    s << "\n";
+  }
+  return s.str();
+}
+
+std::string Table::csv() const {
+  auto cell = [](const std::string& c) {
+    if (c.find_first_of(",\"\n") == std::string::npos) return c;
+    std::string q = "\"";
+    for (char ch : c) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+    return q + "\"";
+  };
+  std::ostringstream s;
+  for (std::size_t i = 0; i < header.size(); ++i) s << (i ? "," : "") << cell(header[i]);
+  s << "\n";
+  for (const auto& r : rows) {
+    for (std::size_t i = 0; i < r.size(); ++i) s << (i ? "," : "") << cell(r[i]);
+    s << "\n";
+  }
+  return s.str();
+}
+
+std::string fmt_fixed(double v, int decimals) {
+  if (!std::isfinite(v)) return "--";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  return b;
+}
+
+std::string fmt_pm(double mean, double sd, int decimals) {
+  return fmt_fixed(mean, decimals) + " ± " + fmt_fixed(sd, decimals);
+}
+
+CheckpointArg parse_checkpoint_arg(const std::string& arg) {
+  CheckpointArg c;
+  const std::size_t at = arg.rfind('@');
+  c.path = at == std::string::npos ? arg : arg.substr(0, at);
+  if (at != std::string::npos) c.scene = arg.substr(at + 1);
+  if (c.path.empty()) throw Error("--checkpoint '" + arg + "': expected PATH or PATH@SCENE");
+  if (!fs::is_regular_file(c.path)) throw Error(c.path + ": checkpoint not found");
+  return c;
+}
+
+std::string train_default_policy(const ExperimentArgs& a, const std::string& scene, int small_epochs,
+                                 const std::string& run, const std::string& what) {
+  std::vector<std::string> ov;
+  if (a.budget == "tiny") ov.push_back(kTinyOverrides);
+  if (a.budget == "small") ov.push_back("{max_epochs: " + std::to_string(small_epochs) + "}");
+  ov.push_back("{env: {scene: '" + scene + "'}}");
+  const RunConfig rc = compose_config(base_config_path(a), ov, what);
+  std::printf("%s: no --checkpoint, training a policy on %s first (%d epochs, %d envs) -> %s\n", what.c_str(),
+              scene.c_str(), rc.cfg.max_epochs, rc.cfg.env.num_envs, run.c_str());
+  TrainOptions topt;
+  topt.quiet = a.quiet;
+  topt.label = "[train " + scene + "]";
+  const TrainSummary ts = train_run(rc.cfg, rc.text, run, topt);
+  return ts.best_checkpoint.empty() ? ts.final_checkpoint : ts.best_checkpoint;
+}
+
+void print_overall(int done, int total, const std::string& what, double elapsed) {
+  const int width = 20, filled = total > 0 ? width * done / total : width;
+  const double eta = done > 0 ? elapsed / done * (total - done) : std::nan("");
+  std::printf("[%s%s] %d/%d %s | %s elapsed | ETA %s\n", std::string(filled, '=').c_str(),
+              std::string(width - filled, ' ').c_str(), done, total, what.c_str(), fmt_duration(elapsed).c_str(),
+              fmt_duration(eta).c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace gradnav::cli

@@ -1,0 +1,131 @@
+// Smoke tests of the paper-experiment programs (`gradnav experiment ablation | curriculum | latent-pca |
+// trajectories`, experiments/exp_*.cpp) at --budget tiny: the binary of this build tree runs end to end (exit 0)
+// and writes its table (table.md, and a table.csv whose rows all have the header's number of columns), its
+// figures and the configs it used. Scenes synthesize into $GRADNAV_SCENE_DIR (default <build>/scenes).
+#include "tests/sim/torch_catch.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kBuild = fs::read_symlink("/proc/self/exe").parent_path().parent_path();
+const fs::path kSource = fs::path(GRADNAV_TEST_DATA_DIR).parent_path().parent_path();
+
+std::string read(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// Cells of one CSV line (quoted cells may hold commas and doubled quotes).
+std::vector<std::string> csv_cells(const std::string& line) {
+  std::vector<std::string> cells(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') cells.back() += '"', ++i;
+    else if (c == '"') quoted = !quoted;
+    else if (c == ',' && !quoted) cells.emplace_back();
+    else cells.back() += c;
+  }
+  return cells;
+}
+
+// Runs `gradnav experiment <name> --budget tiny <args>` into a fresh folder; returns the folder.
+fs::path run_experiment(const std::string& name, const std::string& args) {
+  const fs::path gradnav = kBuild / "experiments" / "gradnav";
+  REQUIRE(fs::exists(gradnav));  // build the `gradnav` target with the tests
+  const fs::path out = fs::temp_directory_path() / ("gradnav_smoke_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const char* scenes = std::getenv("GRADNAV_SCENE_DIR");
+  const std::string scene_dir = scenes && *scenes ? scenes : (kBuild / "scenes").string();
+  const std::string cmd = "cd " + kSource.string() + " && GRADNAV_SCENE_DIR=" + scene_dir + " " + gradnav.string() +
+                          " experiment " + name + " --budget tiny -q -o " + out.string() + " " + args + " > " +
+                          (out.string() + ".log") + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  INFO(cmd << "\n" << read(out.string() + ".log"));
+  REQUIRE(WIFEXITED(status));
+  REQUIRE(WEXITSTATUS(status) == 0);
+  return out;
+}
+
+// table.md and table.csv exist; the CSV has a header and `min_rows` rows or more, each as wide as the header.
+void check_table(const fs::path& out, std::size_t min_rows) {
+  REQUIRE(fs::exists(out / "table.md"));
+  CHECK(read(out / "table.md").find("| ") != std::string::npos);
+  std::ifstream f(out / "table.csv");
+  REQUIRE(f);
+  std::string line;
+  REQUIRE(std::getline(f, line));
+  const std::size_t cols = csv_cells(line).size();
+  CHECK(cols >= 3);
+  std::size_t rows = 0;
+  while (std::getline(f, line)) {
+    INFO("row " << rows << ": " << line);
+    CHECK(csv_cells(line).size() == cols);
+    ++rows;
+  }
+  CHECK(rows >= min_rows);
+}
+
+void done(const fs::path& out) {
+  std::error_code ec;
+  fs::remove_all(out, ec);
+  fs::remove(out.string() + ".log", ec);
+}
+
+}  // namespace
+
+TEST_CASE("experiment ablation --budget tiny: 2 variants x 1 scene, table, figures, configs", "[experiments][smoke]") {
+  const fs::path out = run_experiment("ablation", "--scenes gate_mid --only no_velocity,proposed");
+  check_table(out, 2);
+  CHECK(read(out / "table.md").find("w/o velocity") != std::string::npos);
+  CHECK(fs::exists(out / "top_views_gate_mid.png"));
+  CHECK(fs::exists(out / "configs" / "gate_mid__no_velocity.yaml"));
+  CHECK(read(out / "configs" / "gate_mid__no_velocity.yaml").find("velocity: false") != std::string::npos);
+  CHECK(fs::exists(out / "runs" / "gate_mid" / "proposed" / "eval" / "eval.md"));
+  CHECK(read(out / "runs" / "gate_mid" / "proposed" / "eval" / "eval.md").find("closest approach") !=
+        std::string::npos);
+  done(out);
+}
+
+TEST_CASE("experiment curriculum --budget tiny: 2 rounds over the three gates, evaluated on four", "[experiments][smoke]") {
+  const fs::path out = run_experiment("curriculum", "--only proposed");
+  check_table(out, 4);  // one row per evaluation scene
+  CHECK(read(out / "table.csv").find("gate_heldout") != std::string::npos);
+  CHECK(fs::exists(out / "top_views_proposed.png"));
+  CHECK(fs::exists(out / "configs" / "proposed.yaml"));
+  // 2 rounds x 3 scenes = 6 segments of 1 epoch; metrics has one row per epoch.
+  std::ifstream seg(out / "runs" / "proposed" / "segments.csv");
+  int lines = 0;
+  for (std::string l; std::getline(seg, l);) ++lines;
+  CHECK(lines == 7);
+  done(out);
+}
+
+TEST_CASE("experiment latent-pca --budget tiny: trains a policy, PCA of z_t by stage", "[experiments][smoke]") {
+  const fs::path out = run_experiment("latent-pca", "--scene gate_mid");
+  check_table(out, 3);  // at least the three stages
+  CHECK(fs::exists(out / "latent_pca_1_gate_mid.png"));
+  CHECK(fs::exists(out / "latent_1_gate_mid.csv"));
+  done(out);
+}
+
+TEST_CASE("experiment trajectories --budget tiny: trains per scene, speed-coloured top views", "[experiments][smoke]") {
+  const fs::path out = run_experiment("trajectories", "--scenes gate_mid");
+  check_table(out, 1);
+  CHECK(fs::exists(out / "trajectories.png"));
+  CHECK(fs::exists(out / "top_view_1_gate_mid.png"));
+  done(out);
+}
