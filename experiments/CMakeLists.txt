@@ -11,9 +11,10 @@ add_executable(gradnav ${GRADNAV_CLI_SOURCES})
 target_link_libraries(gradnav PRIVATE ${GRADNAV_CLI_LIBS})
 if(TARGET gradnav_learn)
   # Training commands, the shared train/eval library (run_lib) and the paper-experiment programs (exp_*.cpp).
-  target_sources(gradnav PRIVATE cli_learn.cpp cli_experiment.cpp run_lib.cpp exp_common.cpp exp_ablation.cpp
-                                 exp_curriculum.cpp exp_latent_pca.cpp exp_trajectories.cpp)
-  target_link_libraries(gradnav PRIVATE gradnav_learn)
+  target_sources(gradnav PRIVATE cli_learn.cpp cli_experiment.cpp cli_encoder.cpp run_lib.cpp exp_common.cpp
+                                 exp_sim_timing.cpp exp_ablation.cpp exp_curriculum.cpp exp_latent_pca.cpp
+                                 exp_trajectories.cpp)
+  target_link_libraries(gradnav PRIVATE gradnav_learn gradnav_sim_timing)
   target_compile_definitions(gradnav PRIVATE GRADNAV_HAVE_LEARN=1)
   # These sources include <torch/torch.h> (~20 s each to parse): precompile it once for them.
   target_precompile_headers(gradnav PRIVATE <torch/torch.h>)
@@ -31,6 +32,9 @@ if(TARGET gradnav_planning)
 endif()
 
 if(TARGET gradnav_sim)
+  # The step-time measurement, shared by bench_sim and `gradnav experiment sim-timing`.
+  add_library(gradnav_sim_timing STATIC sim_timing.cpp)
+  target_link_libraries(gradnav_sim_timing PUBLIC gradnav_sim)
   add_executable(bench_sim bench_sim.cpp)
-  target_link_libraries(bench_sim PRIVATE gradnav_sim)
+  target_link_libraries(bench_sim PRIVATE gradnav_sim_timing)
 endif()

@@ -25,7 +25,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "experiments/cli_learn_util.h"
-#include "experiments/commands.h"
+#include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "render/error.h"
@@ -81,7 +81,7 @@ std::vector<std::string> split_list(const std::string& s) {
 
 }  // namespace
 
-void register_exp_ablation(CLI::App& parent) {
+void register_ablation(CLI::App& parent) {
   struct Args {
     ExperimentArgs common;
     std::string scenes = "long_traj_mid,long_traj_right";

@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "experiments/cli_learn_util.h"
-#include "experiments/commands.h"
+#include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "render/error.h"
@@ -63,7 +63,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-void register_exp_curriculum(CLI::App& parent) {
+void register_curriculum(CLI::App& parent) {
   struct Args {
     ExperimentArgs common;
     std::string only;

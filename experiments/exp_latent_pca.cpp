@@ -31,7 +31,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "experiments/cli_learn_util.h"
-#include "experiments/commands.h"
+#include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "render/error.h"
@@ -109,7 +109,7 @@ void scatter(const std::string& path, const Eigen::MatrixXd& Y, const std::vecto
 
 }  // namespace
 
-void register_exp_latent_pca(CLI::App& parent) {
+void register_latent_pca(CLI::App& parent) {
   struct Args {
     ExperimentArgs common;
     std::vector<std::string> checkpoints;

@@ -22,7 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "experiments/cli_learn_util.h"
-#include "experiments/commands.h"
+#include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "render/error.h"
@@ -35,7 +35,7 @@ namespace fs = std::filesystem;
 
 }  // namespace
 
-void register_exp_trajectories(CLI::App& parent) {
+void register_trajectories(CLI::App& parent) {
   struct Args {
     ExperimentArgs common;
     std::vector<std::string> checkpoints;

@@ -26,15 +26,6 @@ using learn::EpochStats;
 using learn::ShacTrainer;
 using learn::TrainConfig;
 
-std::string fmt_duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "--";
-  char b[32];
-  const int t = int(s + 0.5);
-  if (t >= 3600) std::snprintf(b, sizeof b, "%dh%02dm", t / 3600, (t / 60) % 60);
-  else std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
-  return b;
-}
-
 // ------------------------------------------------------------------------------------------------ training
 
 const char* const kMetricsCsvHeader =

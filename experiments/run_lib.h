@@ -24,9 +24,6 @@
 
 namespace gradnav::cli {
 
-// "1h02m", "3m05s"; "--" for a non-finite or negative time.
-std::string fmt_duration(double seconds);
-
 // ------------------------------------------------------------------------------------------------ training
 
 extern const char* const kMetricsCsvHeader;

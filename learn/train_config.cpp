@@ -84,7 +84,7 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   }
   if (root.has("visual")) {
     const yaml::Reader r = root.child("visual");
-    r.check_keys({"backbone", "weights", "embedding", "input"});
+    r.check_keys({"backbone", "weights", "embedding", "train_projection", "input"});
     c.backbone = r.get("backbone", c.backbone);
     if (c.backbone != "small_cnn" && c.backbone != "small_cnn_global" && c.backbone != "squeezenet" &&
         c.backbone != "none")
@@ -96,6 +96,7 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
         c.backbone_weights = (fs::path(r.file).parent_path() / c.backbone_weights).lexically_normal().string();
     }
     ri(r, "embedding", &c.embedding, 1, 4096);
+    c.train_projection = r.get("train_projection", c.train_projection);
     c.visual_input = r.get("input", c.visual_input);
     if (c.visual_input != "rgb" && c.visual_input != "depth")
       r.child("input").fail("expected rgb or depth, got '" + c.visual_input + "'");

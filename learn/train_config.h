@@ -15,10 +15,12 @@
 //   critic: {units: [512, 256, 128], lr: 1e-4, iterations: 16, num_batch: 4, target_alpha: 0.2}
 //   cenet:  {enabled: true, history: 5, latent: 16, encoder_units: [256, 256, 256],
 //            decoder_units: [32, 64, 128, 256], kl_weight: 1.0, lr: 5e-4, weight_decay: 1e-2, iterations: 1}
-//   visual: {backbone: small_cnn, weights: "", embedding: 24, input: rgb}
+//   visual: {backbone: small_cnn, weights: "", embedding: 24, train_projection: false, input: rgb}
 //                            # backbone: small_cnn | small_cnn_global | squeezenet | none (e_t = 0: the paper's
-//                            # "w/o visual obs." ablation); input: rgb | depth (the env's depth / render.depth_max,
-//                            # replicated to 3 channels, into the same frozen backbone: "w/o RGB; w/ depth")
+//                            # "w/o visual obs." ablation). train_projection: the 512 -> embedding projection
+//                            # learns with the actor (SHAC's gradient through e_t; the backbone stays frozen);
+//                            # false = frozen random as in the authors' code. input: rgb | depth (the env's depth /
+//                            # render.depth_max, replicated to 3 channels, into the same backbone: "w/o RGB; w/ depth")
 //   observation: {velocity: true}   # false: o_t's velocity columns are zeroed wherever the actor and CENet see
 //                            # them ("w/o velocity"); the critic's s_t keeps them. learn/policy_inputs.h
 //                            # (cenet.enabled: false is the "w/o CENet" ablation: z_t = 0)
@@ -75,6 +77,7 @@ struct TrainConfig {
   std::string backbone = "small_cnn";
   std::string backbone_weights;  // absolute after from_yaml; "" = frozen random
   int embedding = 24;
+  bool train_projection = false;
   std::string visual_input = "rgb";  // rgb | depth
 
   bool obs_velocity = true;

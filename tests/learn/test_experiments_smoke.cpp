@@ -1,7 +1,8 @@
 // Smoke tests of the paper-experiment programs (`gradnav experiment ablation | curriculum | latent-pca |
 // trajectories`, experiments/exp_*.cpp) at --budget tiny: the binary of this build tree runs end to end (exit 0)
 // and writes its table (table.md, and a table.csv whose rows all have the header's number of columns), its
-// figures and the configs it used. Scenes synthesize into $GRADNAV_SCENE_DIR (default <build>/scenes).
+// figures and the configs it used. Scenes synthesize into $GRADNAV_SCENE_DIR (default <build>/smoke/scenes, the
+// cache of the other experiment smoke tests, tests/CMakeLists.txt).
 #include "tests/sim/torch_catch.h"
 
 #include <sys/wait.h>
@@ -49,7 +50,7 @@ fs::path run_experiment(const std::string& name, const std::string& args) {
   const fs::path out = fs::temp_directory_path() / ("gradnav_smoke_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(out);
   const char* scenes = std::getenv("GRADNAV_SCENE_DIR");
-  const std::string scene_dir = scenes && *scenes ? scenes : (kBuild / "scenes").string();
+  const std::string scene_dir = scenes && *scenes ? scenes : (kBuild / "smoke" / "scenes").string();
   const std::string cmd = "cd " + kSource.string() + " && GRADNAV_SCENE_DIR=" + scene_dir + " " + gradnav.string() +
                           " experiment " + name + " --budget tiny -q -o " + out.string() + " " + args + " > " +
                           (out.string() + ".log") + " 2>&1";
