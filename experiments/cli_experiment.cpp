@@ -465,6 +465,10 @@ void register_experiment_commands(CLI::App& app) {
   }
   register_algorithms(*exp);
   register_sim_timing(*exp);
+  register_ablation(*exp);
+  register_curriculum(*exp);
+  register_latent_pca(*exp);
+  register_trajectories(*exp);
 }
 
 }  // namespace gradnav::cli
