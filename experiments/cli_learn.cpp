@@ -42,32 +42,40 @@ std::string fmt_duration(double s) {
   return b;
 }
 
+// New columns go at the end, so readers by column index (reward_curve, scripts/*.sh) keep working. diverged:
+// envs reset this epoch because their state diverged (NaN/Inf or over max_speed); nonfinite_rewards: NaN/Inf
+// rewards this epoch (learn/shac.h EpochStats).
 const char* kCsvHeader =
     "epoch,mean_return,mean_length,success_rate,episodes,mean_step_reward,actor_loss,critic_loss,cenet_loss,"
-    "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps";
+    "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps,diverged,diverged_total,nonfinite_rewards";
 
 std::string csv_row(const EpochStats& s) {
   char b[512];
-  std::snprintf(b, sizeof b, "%d,%.6g,%.6g,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%.6g,%.4f,%.1f", s.epoch,
-                s.mean_return, s.mean_length, s.success_rate, s.episodes, s.mean_step_reward, s.actor_loss,
+  std::snprintf(b, sizeof b, "%d,%.6g,%.6g,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%.6g,%.4f,%.1f,%d,%d,%d",
+                s.epoch, s.mean_return, s.mean_length, s.success_rate, s.episodes, s.mean_step_reward, s.actor_loss,
                 s.critic_loss, s.cenet_loss, s.cenet_recon, s.cenet_kl, s.grad_norm, int(s.skipped), s.lr, s.seconds,
-                s.fps);
+                s.fps, s.diverged, s.diverged_total, s.nonfinite_rewards);
   return b;
 }
 
-// Keeps the CSV rows up to `epoch` (resume continues the file where the checkpoint was taken).
+// Keeps the CSV rows up to `epoch` (resume continues the file where the checkpoint was taken). A file written
+// before the last columns existed gets the current header, its rows empty fields for the missing columns.
 void truncate_csv(const std::string& path, int epoch) {
   std::ifstream f(path);
   if (!f) return;
   std::string line, out;
   bool header = true;
+  std::string pad;
   while (std::getline(f, line)) {
     if (header) {
-      out += line + "\n";
+      const std::string current = kCsvHeader;
+      if (line != current && current.compare(0, line.size() + 1, line + ",") == 0)
+        pad = std::string(std::count(current.begin() + long(line.size()), current.end(), ','), ',');
+      out += (pad.empty() ? line : current) + "\n";
       header = false;
       continue;
     }
-    if (std::atoi(line.c_str()) <= epoch) out += line + "\n";
+    if (std::atoi(line.c_str()) <= epoch) out += line + pad + "\n";
   }
   f.close();
   write_text_atomic(path, out);
@@ -105,7 +113,9 @@ void register_train(CLI::App& app) {
       trainer.load(a->resume);
       truncate_csv(csv, trainer.epoch());
       std::printf("resumed from %s at epoch %d%s\n", a->resume.c_str(), trainer.epoch(),
-                  env->state_tensors().empty() ? " (env restarted: its state is not saved)" : "");
+                  trainer.epoch() > 0 && !trainer.env_state_restored()
+                      ? " (envs restarted: the checkpoint holds no state for this env)"
+                      : "");
     }
     if (!fs::exists(csv) || a->resume.empty()) write_text_atomic(csv, std::string(kCsvHeader) + "\n");
     std::ofstream metrics(csv, std::ios::app);
@@ -123,6 +133,13 @@ void register_train(CLI::App& app) {
       ++done_here;
       if (st.skipped) std::fprintf(stderr, "\nepoch %d: non-finite actor loss or gradient (norm %g): update skipped\n",
                                    st.epoch, st.grad_norm);
+      if (st.diverged)
+        std::fprintf(stderr, "\nepoch %d: %d env(s) diverged (%d non-finite state, %d over max speed) and were reset "
+                     "(%d so far)\n", st.epoch, st.diverged, st.diverged_nonfinite, st.diverged_speed,
+                     st.diverged_total);
+      if (st.nonfinite_rewards)
+        std::fprintf(stderr, "\nepoch %d: %d NaN/Inf reward(s) (%d so far)\n", st.epoch, st.nonfinite_rewards,
+                     st.nonfinite_rewards_total);
       if (std::isfinite(st.mean_return) && st.mean_return > best) {
         best = st.mean_return;
         trainer.save(out + "/checkpoints/best.pt");

@@ -110,6 +110,7 @@ EpochStats BpttTrainer::train_epoch() {
   torch::Tensor R = torch::zeros({N}), gk = torch::ones({N});
   std::vector<torch::Tensor> vae_h, vae_t;
   double reward_sum = 0.0;
+  FaultCounter faults;
   for (int i = 0; i < T; ++i) {
     const torch::Tensor z = latent(hist_);
     const torch::Tensor xa = torch::cat({cur_.obs.to(torch::kFloat), z, e_cur_}, 1);
@@ -118,6 +119,7 @@ EpochStats BpttTrainer::train_epoch() {
                               : torch::where(fresh_.unsqueeze(1), a, cfg_.lpf * a + (1.0 - cfg_.lpf) * lpf_prev_);
     sim::StepResult res = env_.step(a_f);
     const torch::Tensor r = res.reward.to(torch::kFloat);
+    faults.add(res, r);
     const torch::Tensor done = res.terminated.logical_or(res.truncated);
     const bool any_done = !res.finished.empty() || done.any().item<bool>();
     rms_actor_->update(xa);
@@ -204,6 +206,7 @@ EpochStats BpttTrainer::train_epoch() {
   st.episodes = episodes_;
   st.lr = cfg_.lr_at(cfg_.actor_lr, epoch_ - 1);
   st.mean_step_reward = reward_sum / double(T * N);
+  faults.report(&st, &diverged_total_, &nonfinite_rewards_total_);
   st.seconds = now_s() - t0;
   st.fps = double(T * N) / std::max(1e-9, st.seconds);
   return st;

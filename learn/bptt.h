@@ -48,6 +48,7 @@ class BpttTrainer {
   sim::Observation cur_;
   bool started_ = false;
   int epoch_ = 0, skipped_ = 0, episodes_ = 0;
+  int diverged_total_ = 0, nonfinite_rewards_total_ = 0;
   std::deque<double> ep_returns_, ep_lengths_, ep_success_;
 };
 

@@ -1,5 +1,7 @@
 #include "learn/hover_env.h"
 
+#include <limits>
+
 #include <ATen/ATen.h>
 #include <ATen/CPUGeneratorImpl.h>
 
@@ -101,6 +103,7 @@ sim::StepResult HoverEnv::step(const at::Tensor& action) {
   const at::Tensor finite = at::isfinite(r.final.obs.detach()).all(1);
   r.terminated = (dist_d > c.max_distance).logical_or(finite.logical_not());
   const at::Tensor term_cpu = r.terminated.to(at::kByte).contiguous();
+  const at::Tensor finite_cpu = finite.to(at::kByte).contiguous();
   const at::Tensor rew_cpu = reward.detach().to(at::kDouble).contiguous();
   const at::Tensor dist_cpu = dist_d.to(at::kDouble).contiguous();
   std::vector<uint8_t> trunc(n, 0), done(n, 0);
@@ -115,7 +118,9 @@ sim::StepResult HoverEnv::step(const at::Tensor& action) {
       s.env = int(i);
       s.length = m.steps[i];
       s.episode_return = m.returns[i];
-      s.reason = term ? sim::Termination::kOutOfMap : sim::Termination::kTimeLimit;
+      s.reason = !term ? sim::Termination::kTimeLimit
+                 : finite_cpu.data_ptr<uint8_t>()[i] ? sim::Termination::kOutOfMap
+                                                     : sim::Termination::kNonFinite;
       s.success = !term && dist_cpu.data_ptr<double>()[i] < c.success_radius;
       s.num_waypoints = 1;
       s.waypoints_reached = s.success ? 1 : 0;
@@ -150,15 +155,32 @@ std::vector<at::Tensor> HoverEnv::state_tensors() const {
 bool HoverEnv::load_state_tensors(const std::vector<at::Tensor>& t) {
   Impl& m = *impl_;
   const int64_t n = m.cfg.num_envs;
-  if (t.size() != 4 || t[0].size(0) != n || t[1].numel() != n || t[2].numel() != n) return false;
+  if (t.size() != 4) throw Error("hover env state: " + std::to_string(t.size()) + " tensors, expected 4");
+  for (const at::Tensor& x : t)
+    if (!x.defined()) throw Error("hover env state: an undefined tensor");
+  if (t[0].dim() != 2 || t[0].size(0) != n) return false;  // saved with another num_envs: start afresh
+  if (t[0].scalar_type() != at::kFloat || t[0].size(1) != sim::kStateDim || t[1].scalar_type() != at::kLong ||
+      t[1].dim() != 1 || t[1].numel() != n || t[2].scalar_type() != at::kDouble || t[2].dim() != 1 ||
+      t[2].numel() != n)
+    throw Error("hover env state: malformed state, step or return tensor");
+  const at::Tensor s = t[1].contiguous();
+  for (int64_t i = 0; i < n; ++i)
+    if (s.data_ptr<int64_t>()[i] < 0 || s.data_ptr<int64_t>()[i] > std::numeric_limits<int>::max())
+      throw Error("hover env state: env " + std::to_string(i) + ": step count out of range");
+  at::Generator gen = m.gen.clone();  // a rejected RNG state leaves the env unchanged
+  try {
+    gen.set_state(t[3]);
+  } catch (const std::exception& e) {
+    const std::string what = e.what();
+    throw Error("hover env state: unreadable RNG state (" + what.substr(0, what.find('\n')) + ")");
+  }
+  m.gen = gen;
   m.state = sim::unpack_state(t[0].clone());
-  const at::Tensor s = t[1].to(at::kLong).contiguous();
-  const at::Tensor r = t[2].to(at::kDouble).contiguous();
+  const at::Tensor r = t[2].contiguous();
   for (int64_t i = 0; i < n; ++i) {
     m.steps[i] = int(s.data_ptr<int64_t>()[i]);
     m.returns[i] = r.data_ptr<double>()[i];
   }
-  m.gen.set_state(t[3]);
   m.obs = m.observe(m.state);
   return true;
 }

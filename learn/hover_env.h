@@ -4,7 +4,8 @@
 //   obs  [N, 14] = [p - p*, q_WB (w x y z), v_W, u] with u the applied (delayed) command (omega_d, c)
 //   privileged = obs; rgb undefined.
 //   reward = survival - distance |p - p*| - velocity |v|^2 - action |omega_d|^2 (weights below), differentiable.
-//   terminated: |p - p*| > max_distance or a non-finite state; truncated: episode_length steps.
+//   terminated: |p - p*| > max_distance (reason kOutOfMap) or a non-finite state (kNonFinite); truncated:
+//   episode_length steps.
 //   success (when the episode ends): not terminated and |p - p*| < success_radius at the end.
 // Implements TrainEnv (learn/train_env.h), including state save/restore, so resumed training is identical.
 #pragma once

@@ -142,6 +142,7 @@ PpoStats PpoTrainer::train_iteration() {
 
   std::vector<torch::Tensor> xa_buf, xc_buf, u_buf, lp_buf, v_buf, r_buf, d_buf, vae_h, vae_t;
   double reward_sum = 0.0;
+  FaultCounter faults;
   torch::Tensor v_last;
   {
     // ---- rollout without simulator gradients
@@ -172,6 +173,7 @@ PpoStats PpoTrainer::train_iteration() {
                                     : torch::where(fresh_.unsqueeze(1), a, tc_.lpf * a + (1.0 - tc_.lpf) * lpf_prev_);
       sim::StepResult res = env_.step(a_f);
       torch::Tensor r = res.reward.to(torch::kFloat) * cfg_.reward_scale;
+      faults.add(res, r);
       const torch::Tensor done = res.terminated.logical_or(res.truncated);
       const bool any_done = !res.finished.empty() || done.any().item<bool>();
       rms_actor_->update(xa);
@@ -315,6 +317,7 @@ PpoStats PpoTrainer::train_iteration() {
   st.episodes = episodes_;
   st.lr = tc_.lr_at(tc_.actor_lr, iteration_ - 1);
   st.mean_step_reward = reward_sum / double(T * N);
+  faults.report(&st, &diverged_total_, &nonfinite_rewards_total_);
   st.seconds = now_s() - t0;
   st.fps = double(T * N) / std::max(1e-9, st.seconds);
   return ps;

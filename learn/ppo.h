@@ -90,6 +90,7 @@ class PpoTrainer {
   sim::Observation cur_;
   bool started_ = false;
   int iteration_ = 0, episodes_ = 0;
+  int diverged_total_ = 0, nonfinite_rewards_total_ = 0;
   std::deque<double> ep_returns_, ep_lengths_, ep_success_;
 };
 

@@ -58,6 +58,26 @@ double mean_of(const std::deque<double>& d) {
 
 }  // namespace
 
+void FaultCounter::add(const sim::StepResult& step, const torch::Tensor& reward) {
+  for (const sim::EpisodeSummary& s : step.finished) {
+    if (s.reason == sim::Termination::kNonFinite) ++nonfinite_state;
+    else if (s.reason == sim::Termination::kSpeed) ++speed;
+  }
+  nonfinite_rewards += int(step.nonfinite_rewards);
+  if (reward.defined()) nonfinite_rewards += int(torch::isfinite(reward.detach()).logical_not().sum().item<int64_t>());
+}
+
+void FaultCounter::report(EpochStats* st, int* diverged_total, int* nonfinite_rewards_total) const {
+  *diverged_total += diverged();
+  *nonfinite_rewards_total += nonfinite_rewards;
+  st->diverged = diverged();
+  st->diverged_nonfinite = nonfinite_state;
+  st->diverged_speed = speed;
+  st->diverged_total = *diverged_total;
+  st->nonfinite_rewards = nonfinite_rewards;
+  st->nonfinite_rewards_total = *nonfinite_rewards_total;
+}
+
 ShacTrainer::ShacTrainer(const TrainConfig& config, TrainEnv& env) : cfg_(config), env_(env) {
   torch::set_num_threads(cfg_.num_threads);
   torch::manual_seed(cfg_.seed);
@@ -154,6 +174,7 @@ EpochStats ShacTrainer::train_epoch() {
   torch::Tensor gk = torch::ones({N});
   std::vector<torch::Tensor> xc_buf, rew_buf, nv_buf, done_buf, vae_h, vae_t;
   double reward_sum = 0.0;
+  FaultCounter faults;
 
   for (int i = 0; i < T; ++i) {
     const torch::Tensor z = latent(hist_);
@@ -165,6 +186,7 @@ EpochStats ShacTrainer::train_epoch() {
                               : torch::where(fresh_.unsqueeze(1), a, cfg_.lpf * a + (1.0 - cfg_.lpf) * lpf_prev_);
     sim::StepResult res = env_.step(a_f);
     const torch::Tensor r = res.reward.to(torch::kFloat);
+    faults.add(res, r);
     const torch::Tensor done = res.terminated.logical_or(res.truncated);
     const bool any_done = !res.finished.empty() || done.any().item<bool>();
     rms_actor_->update(xa);
@@ -318,6 +340,7 @@ EpochStats ShacTrainer::train_epoch() {
   st.episodes = episodes_;
   st.lr = cfg_.lr_at(cfg_.actor_lr, epoch_ - 1);
   st.mean_step_reward = reward_sum / double(T * N);
+  faults.report(&st, &diverged_total_, &nonfinite_rewards_total_);
   st.seconds = now_s() - t0;
   st.fps = double(T * N) / std::max(1e-9, st.seconds);
   if (!ep_returns_.empty() && st.mean_return > best_return_) best_return_ = st.mean_return;
@@ -384,6 +407,7 @@ void ShacTrainer::save(const std::string& path) const {
   ar.write("ep_lengths", deque_tensor(ep_lengths_));
   ar.write("ep_success", deque_tensor(ep_success_));
   ar.write("gen_state", gen_.get_state());
+  ar.write("fault_totals", torch::tensor({int64_t(diverged_total_), int64_t(nonfinite_rewards_total_)}));
   ar.write("config_yaml", text_tensor(config_text_));
   const std::vector<at::Tensor> env_state = env_.state_tensors();
   const bool carry = started_ && !env_state.empty();
@@ -470,16 +494,52 @@ void ShacTrainer::load_impl(const std::string& path) {
   ep_lengths_ = tensor_deque(read_tensor(ar, "ep_lengths"));
   ep_success_ = tensor_deque(read_tensor(ar, "ep_success"));
   gen_.set_state(read_tensor(ar, "gen_state"));
+  diverged_total_ = nonfinite_rewards_total_ = 0;
+  {
+    torch::Tensor f;  // absent from checkpoints written before the fault counts existed
+    if (ar.try_read("fault_totals", f)) {
+      if (f.dim() != 1 || f.numel() != 2) throw Error(path + ": malformed checkpoint ('fault_totals')");
+      diverged_total_ = int(f[0].item<int64_t>());
+      nonfinite_rewards_total_ = int(f[1].item<int64_t>());
+    }
+  }
   const torch::Tensor carry = read_tensor(ar, "carry");
+  if (carry.dim() != 1 || carry.numel() != 2) throw Error(path + ": malformed checkpoint ('carry')");
   started_ = false;
+  env_restored_ = false;
   if (carry[0].item<int64_t>() != 0) {
-    std::vector<at::Tensor> env_state(size_t(carry[1].item<int64_t>()));
+    const int64_t count = carry[1].item<int64_t>();
+    if (count < 0 || count > 1024) throw Error(path + ": malformed checkpoint ('carry' lists " +
+                                               std::to_string(count) + " env state tensors)");
+    std::vector<at::Tensor> env_state(static_cast<std::size_t>(count));
     for (std::size_t k = 0; k < env_state.size(); ++k) env_state[k] = read_tensor(ar, "env_state_" + std::to_string(k));
-    if (env_.load_state_tensors(env_state)) {
-      hist_ = read_tensor(ar, "hist");
-      e_cur_ = read_tensor(ar, "e_cur");
-      lpf_prev_ = read_tensor(ar, "lpf_prev");
-      fresh_ = read_tensor(ar, "fresh").to(torch::kBool);
+    // The rollout carry-over, checked before the env is touched: training would index into it.
+    const int64_t N = env_.num_envs();
+    const torch::Tensor hist = read_tensor(ar, "hist"), e_cur = read_tensor(ar, "e_cur");
+    const torch::Tensor lpf_prev = read_tensor(ar, "lpf_prev"), fresh = read_tensor(ar, "fresh");
+    auto expect = [&](const torch::Tensor& t, torch::ScalarType type, std::vector<int64_t> shape, const char* key) {
+      if (t.scalar_type() == type && t.sizes() == torch::IntArrayRef(shape)) return;
+      throw Error(path + ": malformed checkpoint ('" + key + "' is " + c10::toString(t.scalar_type()) + " " +
+                  c10::str(t.sizes()) + ", expected " + c10::toString(type) + " " + c10::str(torch::IntArrayRef(shape)) + ")");
+    };
+    bool restored = false;
+    if (hist.dim() == 3 && hist.size(0) == N) {  // else saved with another num_envs: the envs start afresh
+      expect(hist, torch::kFloat, {N, int64_t(cfg_.history), step_dim_}, "hist");
+      expect(e_cur, torch::kFloat, {N, int64_t(cfg_.embedding)}, "e_cur");
+      expect(lpf_prev, torch::kFloat, {N, 4}, "lpf_prev");
+      expect(fresh, torch::kUInt8, {N}, "fresh");
+      try {
+        restored = env_.load_state_tensors(env_state);
+      } catch (const Error& e) {
+        throw Error(path + ": " + e.what());
+      }
+    }
+    if (restored) {
+      env_restored_ = true;
+      hist_ = hist;
+      e_cur_ = e_cur;
+      lpf_prev_ = lpf_prev;
+      fresh_ = fresh.to(torch::kBool);
       cur_ = env_.observation();
       if (!cur_.rgb.defined()) {
         torch::Tensor rgb;

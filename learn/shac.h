@@ -44,6 +44,26 @@ struct EpochStats {
   double seconds = 0;            // wall time of the epoch
   double fps = 0;                // env steps (N x T) per second
   double mean_step_reward = 0;   // this epoch's rollout
+  // Numerical faults of this epoch's rollout. A diverged env -- its state became NaN/Inf or faster than the env's
+  // termination.max_speed (sim::Termination::kNonFinite, kSpeed) -- is terminated and reset by the env and counted
+  // here; a NaN/Inf reward (replaced by 0 by NavEnv, or reaching the actor loss, which the guard then skips) is
+  // counted per env step. The totals run since the start of training (checkpointed).
+  int diverged = 0;              // = diverged_nonfinite + diverged_speed
+  int diverged_nonfinite = 0, diverged_speed = 0;
+  int diverged_total = 0;
+  int nonfinite_rewards = 0;
+  int nonfinite_rewards_total = 0;
+};
+
+// Tallies the numerical faults of a rollout step by step (EpochStats::diverged, nonfinite_rewards); shared by the
+// SHAC, BPTT and PPO trainers.
+struct FaultCounter {
+  int nonfinite_state = 0, speed = 0, nonfinite_rewards = 0;
+  // `reward`: the step's reward as the trainer uses it (NaN/Inf there is counted besides what the env reported).
+  void add(const sim::StepResult& step, const torch::Tensor& reward);
+  int diverged() const { return nonfinite_state + speed; }
+  // Fills the epoch fields of `st` and adds to the running totals.
+  void report(EpochStats* st, int* diverged_total, int* nonfinite_rewards_total) const;
 };
 
 // The policy side of a checkpoint: what acting needs.
@@ -66,6 +86,9 @@ class ShacTrainer {
   const TrainConfig& config() const { return cfg_; }
   Policy policy() const;
   double best_mean_return() const { return best_return_; }
+  // After load(): whether the checkpoint's env state was restored (false: none saved, or saved by an env of
+  // another shape; the envs then start afresh).
+  bool env_state_restored() const { return env_restored_; }
 
   // Deterministic action for an observation batch, updating the given history [N, H, D] in place
   // (evaluation: call reset_history for envs that start a new episode). Returns [N, 4] in [-1, 1].
@@ -103,6 +126,8 @@ class ShacTrainer {
   int epoch_ = 0;
   int skipped_ = 0;
   int episodes_ = 0;
+  int diverged_total_ = 0, nonfinite_rewards_total_ = 0;
+  bool env_restored_ = false;
   double best_return_ = -1e300;
   std::deque<double> ep_returns_, ep_lengths_, ep_success_;
   std::string config_text_;

@@ -1,7 +1,7 @@
 // The environment interface the trainer needs (learn/shac.h), with the observation/step types of sim/nav_env.h:
 // reset, a differentiable step from actions [N, 4] in [-1, 1], detach at a horizon start, and optional
 // save/restore of the whole env state (RNG included) for bit-identical resume. NavEnvAdapter wraps sim::NavEnv;
-// HoverEnv (learn/hover_env.h) is the state-only task of the tests.
+// HoverEnv (learn/hover_env.h) is the state-only task of the tests. Both save their state.
 #pragma once
 
 #include <memory>
@@ -25,12 +25,14 @@ class TrainEnv {
   virtual const sim::Observation& observation() const = 0;
   // Everything needed to continue identically; empty = not supported (resume then resets the env).
   virtual std::vector<at::Tensor> state_tensors() const { return {}; }
+  // false: not supported, or saved by a differently shaped env (the trainer then resets the env); an env may
+  // throw gradnav::Error for malformed tensors. Either way the env is left as it was.
   virtual bool load_state_tensors(const std::vector<at::Tensor>&) { return false; }
   virtual sim::NavEnv* nav() { return nullptr; }  // the underlying NavEnv, if any (evaluation figures)
 };
 
-// sim::NavEnv as a TrainEnv. NavEnv keeps its RNG and episode bookkeeping private, so its state cannot be saved:
-// a resumed run continues from fresh resets (same weights, optimizers and statistics), not bit-identically.
+// sim::NavEnv as a TrainEnv, with its state save/restore (NavEnv::save_state), so a resumed navigation run
+// continues bit-identically.
 class NavEnvAdapter : public TrainEnv {
  public:
   explicit NavEnvAdapter(std::unique_ptr<sim::NavEnv> env) : env_(std::move(env)) {}
@@ -41,6 +43,8 @@ class NavEnvAdapter : public TrainEnv {
   sim::StepResult step(const at::Tensor& action) override { return env_->step(action); }
   void detach() override { env_->detach(); }
   const sim::Observation& observation() const override { return env_->observation(); }
+  std::vector<at::Tensor> state_tensors() const override { return env_->save_state(); }
+  bool load_state_tensors(const std::vector<at::Tensor>& t) override { return env_->load_state(t); }
   sim::NavEnv* nav() override { return env_.get(); }
 
  private:

@@ -69,7 +69,7 @@ args=(-o "$run")
 train "${args[@]}" > "$tmp/out_final.txt"
 echo "[kill_resume] $survived kills (SIGKILL) survived; epochs reached at each kill: ${resumed_at[*]}"
 
-strip() { cut -d, -f1-14 "$1"; }  # drop seconds, fps
+strip() { cut -d, -f1-14,17- "$1"; }  # drop seconds, fps (columns 15, 16)
 if cmp -s <(strip "$tmp/ref/metrics.csv") <(strip "$run/metrics.csv"); then
   echo "[kill_resume] metrics.csv ($(($(wc -l < "$run/metrics.csv") - 1)) epochs) identical to the uninterrupted run"
 else

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <sstream>
 #include <thread>
 
 #include <ATen/ATen.h>
@@ -367,6 +369,176 @@ const Observation& NavEnv::set_state(const QuadState& state) {
   return obs_;
 }
 
+// ------------------------------------------------------------------------------------------------ checkpoints
+
+namespace {
+
+// save_state()'s tensors, in order.
+enum StateTensor : std::size_t {
+  kHeader,     // int64 [6]: format, num_envs, float64, waypoints, reference samples, obstacle points
+  kDynamics,   // dtype [N, kStateDim] (pack_state)
+  kParams,     // dtype [N, kParamsDim] (pack_params)
+  kCmdPrev,    // dtype [N, 4] u_{t-1}
+  kCmdPrev2,   // dtype [N, 4] u_{t-2}
+  kStartRng,   // uint8: the std::mt19937_64 of starts and domain randomization, as operator<< writes it
+  kActuatorRng,     // uint8: QuadDynamics::rng_state()
+  kObservationRng,  // uint8: at::Generator state of the observation noise
+  kCounters,   // int64 [N, 5]: episode step, next waypoint (reward), waypoints reached, reference index, cone point
+  kSums,       // float64 [N, 2]: episode return, min clearance
+  kDistances,  // float32 [N, 2]: clearance, FOV obstacle distance
+  kObs,        // dtype [N, kObsDim]
+  kPrivileged, // dtype [N, kPrivilegedDim]
+  kNumStateTensors
+};
+constexpr int64_t kStateFormat = 1;
+
+std::string shape_str(const at::Tensor& t) {
+  if (!t.defined()) return "undefined";
+  std::string s = std::string(c10::toString(t.scalar_type())) + " [";
+  for (int64_t d = 0; d < t.dim(); ++d) s += (d ? ", " : "") + std::to_string(t.size(d));
+  return s + "]";
+}
+
+}  // namespace
+
+std::vector<at::Tensor> NavEnv::save_state() const {
+  const int64_t n = cfg_.num_envs;
+  std::vector<at::Tensor> t(kNumStateTensors);
+  t[kHeader] = at::tensor({kStateFormat, n, int64_t(cfg_.float64), int64_t(waypoints_.size()),
+                           int64_t(reference_.size()), int64_t(obstacles_->size())},
+                          at::kLong);
+  t[kDynamics] = pack_state(state_).detach().clone();
+  t[kParams] = pack_params(params_).detach().clone();
+  t[kCmdPrev] = cmd_prev_.detach().clone();
+  t[kCmdPrev2] = cmd_prev2_.detach().clone();
+  std::ostringstream rng;
+  rng << rng_;
+  const std::string text = rng.str();
+  t[kStartRng] = at::empty({int64_t(text.size())}, at::kByte);
+  std::memcpy(t[kStartRng].data_ptr<uint8_t>(), text.data(), text.size());
+  t[kActuatorRng] = dynamics_.rng_state();
+  t[kObservationRng] = noise_->gen.get_state();
+  t[kCounters] = at::empty({n, 5}, at::kLong);
+  t[kSums] = at::empty({n, 2}, at::kDouble);
+  t[kDistances] = at::empty({n, 2}, at::kFloat);
+  int64_t* c = t[kCounters].data_ptr<int64_t>();
+  double* s = t[kSums].data_ptr<double>();
+  float* d = t[kDistances].data_ptr<float>();
+  for (int64_t i = 0; i < n; ++i) {
+    c[5 * i + 0] = episode_step_[i];
+    c[5 * i + 1] = wp_next_[i];
+    c[5 * i + 2] = wp_reached_[i];
+    c[5 * i + 3] = int64_t(ref_idx_[i]);
+    c[5 * i + 4] = cone_idx_[i];
+    s[2 * i + 0] = episode_return_[i];
+    s[2 * i + 1] = min_clearance_[i];
+    d[2 * i + 0] = clearance_[i];
+    d[2 * i + 1] = cone_dist_[i];
+  }
+  t[kObs] = obs_.obs.detach().clone();
+  t[kPrivileged] = obs_.privileged.detach().clone();
+  return t;
+}
+
+bool NavEnv::load_state(const std::vector<at::Tensor>& t) {
+  const std::string where = "env state: ";
+  const int64_t n = cfg_.num_envs;
+  auto expect = [&](std::size_t k, at::ScalarType type, std::vector<int64_t> shape, const char* what) {
+    const at::Tensor& x = t[k];
+    if (x.defined() && x.scalar_type() == type && x.sizes() == at::IntArrayRef(shape)) return;
+    at::Tensor want = at::empty(shape, type);
+    throw Error(where + what + " is " + shape_str(x) + ", expected " + shape_str(want));
+  };
+  if (t.empty()) throw Error(where + "no tensors");
+  expect(kHeader, at::kLong, {6}, "the header");
+  const at::Tensor h = t[kHeader].contiguous();
+  const int64_t* hv = h.data_ptr<int64_t>();
+  if (hv[0] != kStateFormat)
+    throw Error(where + "format " + std::to_string(hv[0]) + ", expected " + std::to_string(kStateFormat));
+  if (t.size() != kNumStateTensors)
+    throw Error(where + std::to_string(t.size()) + " tensors, expected " + std::to_string(kNumStateTensors));
+  // Saved by another kind of env: not an error, the caller starts the envs afresh.
+  if (hv[1] != n || hv[2] != int64_t(cfg_.float64) || hv[3] != int64_t(waypoints_.size()) ||
+      hv[4] != int64_t(reference_.size()) || hv[5] != int64_t(obstacles_->size()))
+    return false;
+  const at::ScalarType dt = dtype();
+  expect(kDynamics, dt, {n, kStateDim}, "the dynamic state");
+  expect(kParams, dt, {n, kParamsDim}, "the parameters");
+  expect(kCmdPrev, dt, {n, kActionDim}, "u_{t-1}");
+  expect(kCmdPrev2, dt, {n, kActionDim}, "u_{t-2}");
+  expect(kCounters, at::kLong, {n, 5}, "the episode counters");
+  expect(kSums, at::kDouble, {n, 2}, "the episode sums");
+  expect(kDistances, at::kFloat, {n, 2}, "the clearances");
+  expect(kObs, dt, {n, kObsDim}, "the observation");
+  expect(kPrivileged, dt, {n, kPrivilegedDim}, "the privileged observation");
+  for (std::size_t k : {kStartRng, kActuatorRng, kObservationRng})
+    if (!t[k].defined() || t[k].scalar_type() != at::kByte || t[k].dim() != 1)
+      throw Error(where + "RNG state " + std::to_string(k) + " is " + shape_str(t[k]) + ", expected uint8 [k]");
+
+  // Indices that step() dereferences must lie in range.
+  const at::Tensor counters = t[kCounters].contiguous();
+  const int64_t* c = counters.data_ptr<int64_t>();
+  const int64_t W = int64_t(waypoints_.size()), R = int64_t(reference_.size()), P = int64_t(obstacles_->size());
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t* r = c + 5 * i;
+    const bool ok = r[0] >= 0 && r[0] <= std::numeric_limits<int>::max() && r[1] >= 0 && r[1] <= W && r[2] >= 0 &&
+                    r[2] <= W && r[3] >= 0 && r[3] < R && r[4] >= -1 && r[4] < P;
+    if (!ok)
+      throw Error(where + "env " + std::to_string(i) + ": episode counters (" + std::to_string(r[0]) + ", " +
+                  std::to_string(r[1]) + ", " + std::to_string(r[2]) + ", " + std::to_string(r[3]) + ", " +
+                  std::to_string(r[4]) + ") out of range");
+  }
+  std::mt19937_64 start_rng;
+  {
+    const at::Tensor b = t[kStartRng].contiguous();
+    std::istringstream in(std::string(reinterpret_cast<const char*>(b.data_ptr<uint8_t>()), size_t(b.numel())));
+    in >> start_rng;
+    if (in.fail() || !(in >> std::ws).eof()) throw Error(where + "unreadable start RNG state");
+  }
+  at::Generator obs_gen = noise_->gen.clone();
+  try {
+    obs_gen.set_state(t[kObservationRng]);
+  } catch (const std::exception& e) {
+    const std::string what = e.what();
+    throw Error(where + "unreadable observation-noise RNG state (" + what.substr(0, what.find('\n')) + ")");
+  }
+  try {
+    dynamics_.set_rng_state(t[kActuatorRng]);  // the last check: it changes the env only when it succeeds
+  } catch (const Error& e) {
+    throw Error(where + e.what());
+  }
+
+  state_ = unpack_state(t[kDynamics].clone());
+  params_ = unpack_params(t[kParams].clone());
+  cmd_prev_ = t[kCmdPrev].clone();
+  cmd_prev2_ = t[kCmdPrev2].clone();
+  rng_ = start_rng;
+  noise_->gen = obs_gen;
+  const at::Tensor sums = t[kSums].contiguous(), dists = t[kDistances].contiguous();
+  const double* s = sums.data_ptr<double>();
+  const float* d = dists.data_ptr<float>();
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t* r = c + 5 * i;
+    episode_step_[i] = int(r[0]);
+    wp_next_[i] = int(r[1]);
+    wp_reached_[i] = int(r[2]);
+    ref_idx_[i] = std::size_t(r[3]);
+    cone_idx_[i] = int(r[4]);
+    episode_return_[i] = s[2 * i];
+    min_clearance_[i] = s[2 * i + 1];
+    clearance_[i] = d[2 * i];
+    cone_dist_[i] = d[2 * i + 1];
+  }
+  std::vector<int64_t> all(n);
+  for (int64_t i = 0; i < n; ++i) all[i] = i;
+  render_rows(all, true);
+  obs_.obs = t[kObs].clone();
+  obs_.privileged = t[kPrivileged].clone();
+  obs_.rgb = rgb_;
+  obs_.depth = depth_;
+  return true;
+}
+
 // ------------------------------------------------------------------------------------------------ step
 
 StepResult NavEnv::step(const at::Tensor& action_in) {
@@ -501,8 +673,10 @@ StepResult NavEnv::step(const at::Tensor& action_in) {
     terms.push_back(rc.ref_tracking * at::where(v_des_norm.detach() > 1e-3, r, at::zeros_like(r)));
   }
   const at::Tensor stacked = at::stack(terms, 1);
+  const at::Tensor raw_reward = stacked.sum(1);
   StepResult result;
-  result.reward = at::nan_to_num(stacked.sum(1), 0.0, 0.0, 0.0);
+  result.nonfinite_rewards = at::isfinite(raw_reward.detach()).logical_not().sum().item<int64_t>();
+  result.reward = at::nan_to_num(raw_reward, 0.0, 0.0, 0.0);
   result.reward_terms = at::nan_to_num(stacked.detach(), 0.0, 0.0, 0.0);
   result.terminated = term_mask;
   result.truncated = bool_tensor(truncated);

@@ -12,7 +12,8 @@
 //                 depth_max) average-pooled to a 4 x 6 grid (rows top to bottom, columns left to right), row-major.
 //   rgb           [N, H, W, 3] in [0, 1]; depth [N, H, W] metres along the optical axis. No gradient: rendered
 //                 from detached poses T_WC = T_WB T_BC (render/conventions.h).
-//   reward r_t    [N], the sum of the weighted terms of reward_term_names() (paper reward table, per env):
+//   reward r_t    [N], the sum of the weighted terms of reward_term_names() (paper reward table, per env; a
+//                 NaN or Inf sum is replaced by 0 and counted in StepResult::nonfinite_rewards):
 //                 survival (not early-terminated), |v|^2, pose min(|q - q0|, |q + q0|) (q0 = level at the start
 //                 yaw), (h - h_target)^2, action |omega_d|^2 + (c - c_hover)^2, action rate |u_t - u_{t-1}|^2,
 //                 smoothness |u_t - 2u_{t-1} + u_{t-2}|^2, yaw alignment <v_xy/|v_xy|, heading_xy>,
@@ -109,6 +110,9 @@ struct StepResult {
   Observation final;         // pre-reset observation where done, = next elsewhere
   at::Tensor reward_terms;   // [N, reward_term_names().size()], weighted, detached
   std::vector<EpisodeSummary> finished;  // episodes that ended this step
+  // Envs whose reward came out NaN or Inf this step (before the env replaced it by 0 in `reward`): counted so
+  // that the sanitizing cannot hide a fault (learn/shac.h reports it). A diverged env's step counts here too.
+  int64_t nonfinite_rewards = 0;
 };
 
 class NavEnv {
@@ -132,6 +136,19 @@ class NavEnv {
   // Replaces the dynamic state (e.g. to place drones in tests or evaluation) and re-observes; the episode
   // bookkeeping continues.
   const Observation& set_state(const QuadState& state);
+
+  // Checkpointing (learn/train_env.h): everything step() reads -- the dynamic state (delayed commands and
+  // omega_dot included), the per-env randomized parameters, the command history u_{t-1}, u_{t-2}, the three RNGs
+  // (starts and domain randomization, actuator noise, observation noise), the episode bookkeeping (steps,
+  // waypoint progress, reference index, returns, clearances) and the current observation -- as tensors. Loaded
+  // into a NavEnv built from the same config, the env continues bit-identically; images are re-rendered from
+  // the restored state (the renderer is deterministic) rather than stored.
+  std::vector<at::Tensor> save_state() const;
+  // Returns false, leaving the env unchanged, when the state was saved by a differently shaped env (another
+  // num_envs or dtype, or a scene with other waypoints, reference samples or obstacle points); throws
+  // gradnav::Error, leaving the env unchanged, when the tensors are malformed (count, dtype, shape, an index out
+  // of range, an unreadable RNG state).
+  bool load_state(const std::vector<at::Tensor>& state);
 
   int num_envs() const { return cfg_.num_envs; }
   const NavEnvConfig& config() const { return cfg_; }

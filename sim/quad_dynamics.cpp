@@ -135,6 +135,26 @@ at::Tensor pack_state(const QuadState& s) {
   return at::cat({s.p_W, s.v_W, s.q_WB, s.omega_B, s.alpha_B, s.cmd_rate_B, s.cmd_thrust, s.a_W}, 1);
 }
 
+at::Tensor pack_params(const QuadParams& p) {
+  return at::cat({p.mass, p.max_thrust, p.inertia, p.kp, p.kd, p.drag_k, p.beta_rate, p.beta_thrust}, 1);
+}
+
+QuadParams unpack_params(const at::Tensor& x) {
+  if (x.dim() != 2 || x.size(1) != kParamsDim)
+    throw Error("unpack_params: expected [N, " + std::to_string(kParamsDim) + "], got " + std::to_string(x.dim()) +
+                " dims");
+  QuadParams p;
+  p.mass = x.narrow(1, 0, 1);
+  p.max_thrust = x.narrow(1, 1, 1);
+  p.inertia = x.narrow(1, 2, 3);
+  p.kp = x.narrow(1, 5, 3);
+  p.kd = x.narrow(1, 8, 3);
+  p.drag_k = x.narrow(1, 11, 1);
+  p.beta_rate = x.narrow(1, 12, 1);
+  p.beta_thrust = x.narrow(1, 13, 1);
+  return p;
+}
+
 QuadState unpack_state(const at::Tensor& x) {
   if (x.dim() != 2 || (x.size(1) != kStateDim && x.size(1) != kStateInputDim))
     throw Error("unpack_state: expected [N, " + std::to_string(kStateDim) + "] or [N, " +
@@ -193,6 +213,21 @@ struct QuadDynamics::Rng {
 QuadDynamics::QuadDynamics(const QuadConfig& config, uint64_t noise_seed)
     : config_(config), rng_(std::make_unique<Rng>(Rng{at::make_generator<at::CPUGeneratorImpl>(noise_seed)})) {}
 QuadDynamics::~QuadDynamics() = default;
+
+at::Tensor QuadDynamics::rng_state() const { return rng_->gen.get_state(); }
+
+void QuadDynamics::set_rng_state(const at::Tensor& state) {
+  // On a copy first: a rejected state leaves the generator as it was.
+  if (!state.defined()) throw Error("QuadDynamics: undefined actuator-noise generator state");
+  at::Generator g = rng_->gen.clone();
+  try {
+    g.set_state(state);
+  } catch (const std::exception& e) {
+    const std::string what = e.what();
+    throw Error("QuadDynamics: not an actuator-noise generator state (" + what.substr(0, what.find('\n')) + ")");
+  }
+  rng_->gen = g;
+}
 QuadDynamics::QuadDynamics(QuadDynamics&&) noexcept = default;
 QuadDynamics& QuadDynamics::operator=(QuadDynamics&&) noexcept = default;
 

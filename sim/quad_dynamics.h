@@ -53,6 +53,12 @@ struct QuadParams {
 QuadParams make_params(const QuadConfig& config, const DomainRandomizationConfig& dr, int64_t n, std::mt19937_64* rng,
                        at::ScalarType dtype = at::kFloat);
 
+// Packed layout [N, kParamsDim]: mass(1) max_thrust(1) inertia(3) kp(3) kd(3) drag_k(1) beta_rate(1)
+// beta_thrust(1) (saving the randomized parameters in a checkpoint).
+inline constexpr int64_t kParamsDim = 14;
+at::Tensor pack_params(const QuadParams& p);
+QuadParams unpack_params(const at::Tensor& packed);  // views into `packed`
+
 // Dynamic state, all [N, k], world-frame position/velocity, body-frame rates, q_WB [w, x, y, z].
 struct QuadState {
   at::Tensor p_W;         // [N, 3] m
@@ -94,6 +100,10 @@ class QuadDynamics {
   // Turns actuator noise off (tests) or on (the config's standard deviations).
   void set_noise(bool enabled) { noise_enabled_ = enabled; }
   bool noise_enabled() const { return noise_enabled_; }
+  // The actuator-noise generator's state (a uint8 tensor) and its restoration (checkpoints): set_rng_state
+  // throws gradnav::Error, leaving the generator unchanged, for a tensor that is not such a state.
+  at::Tensor rng_state() const;
+  void set_rng_state(const at::Tensor& state);
 
   // a [N, 4] in [-1, 1] (clamped) -> u [N, 4] = (omega_d rad/s, c).
   at::Tensor command_from_action(const at::Tensor& action) const;

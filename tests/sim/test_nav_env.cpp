@@ -2,6 +2,8 @@
 // obstacle distance, terminations vs time-outs, success, determinism, gradients through step, and YAML config.
 #include "tests/sim/torch_catch.h"
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -411,6 +413,160 @@ TEST_CASE("the same seed gives the same episode; gradients reach the actions", "
   // detach() cuts the history: a loss after it does not reach earlier actions.
   a->detach();
   CHECK(!a->state().p_W.requires_grad());
+}
+
+namespace {
+
+bool same_tensor(const at::Tensor& a, const at::Tensor& b) {
+  if (a.defined() != b.defined()) return false;
+  return !a.defined() || (a.sizes() == b.sizes() && a.scalar_type() == b.scalar_type() && at::equal(a, b));
+}
+
+bool same_state(const std::vector<at::Tensor>& a, const std::vector<at::Tensor>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (!same_tensor(a[k], b[k])) return false;
+  return true;
+}
+
+// Small images, every RNG in use (starts, domain randomization, actuator and observation noise), short
+// episodes and random starting velocities, so resets happen within a few steps.
+NavEnvConfig checkpoint_config(int n) {
+  NavEnvConfig c = small_config(n);
+  c.dynamics = QuadConfig{};
+  c.render.width = 32;
+  c.render.height = 18;
+  c.episode_length = 5;
+  c.start.velocity_range = 0.5;
+  c.seed = 11;
+  return c;
+}
+
+std::vector<at::Tensor> random_actions(int steps, int n, uint64_t seed) {
+  at::Generator g = at::make_generator<at::CPUGeneratorImpl>(seed);
+  std::vector<at::Tensor> out;
+  for (int t = 0; t < steps; ++t) out.push_back(at::rand({n, 4}, g) * 1.6 - 0.8);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("save_state / load_state: a restored env continues bit-identically", "[sim][env][checkpoint]") {
+  const NavEnvConfig c = checkpoint_config(4);
+  auto a = make_env(c);
+  const std::vector<at::Tensor> before = random_actions(7, 4, 5), after = random_actions(12, 4, 6);
+  for (const at::Tensor& u : before) a->step(u);
+  const std::vector<at::Tensor> saved = a->save_state();
+
+  // A fresh env of the same config, moved elsewhere first so that the load has something to overwrite.
+  auto b = make_env(c);
+  for (int t = 0; t < 3; ++t) b->step(before[t]);
+  REQUIRE(b->load_state(saved));
+  CHECK(same_state(b->save_state(), saved));
+  CHECK(same_tensor(b->observation().obs, a->observation().obs));
+  CHECK(same_tensor(b->observation().privileged, a->observation().privileged));
+  CHECK(same_tensor(b->observation().rgb, a->observation().rgb));  // re-rendered from the restored state
+  CHECK(same_tensor(b->observation().depth, a->observation().depth));
+
+  int resets = 0;
+  for (const at::Tensor& u : after) {
+    const StepResult ra = a->step(u), rb = b->step(u);
+    CHECK(same_tensor(ra.reward.detach(), rb.reward.detach()));
+    CHECK(same_tensor(ra.next.obs.detach(), rb.next.obs.detach()));
+    CHECK(same_tensor(ra.next.privileged.detach(), rb.next.privileged.detach()));
+    CHECK(same_tensor(ra.next.rgb, rb.next.rgb));
+    CHECK(same_tensor(ra.terminated, rb.terminated));
+    CHECK(same_tensor(ra.truncated, rb.truncated));
+    REQUIRE(ra.finished.size() == rb.finished.size());
+    for (std::size_t k = 0; k < ra.finished.size(); ++k) {
+      CHECK(ra.finished[k].env == rb.finished[k].env);
+      CHECK(ra.finished[k].length == rb.finished[k].length);
+      CHECK(ra.finished[k].episode_return == rb.finished[k].episode_return);
+      CHECK(ra.finished[k].reason == rb.finished[k].reason);
+      CHECK(ra.finished[k].min_clearance == rb.finished[k].min_clearance);
+    }
+    resets += int(ra.finished.size());
+  }
+  CHECK(resets >= 4);  // the resets (fresh starts and randomized dynamics) were compared too
+  CHECK(same_state(a->save_state(), b->save_state()));
+  // A state saved before any step restores as well (the trainer's checkpoint before the first epoch).
+  auto fresh = make_env(c);
+  auto d = make_env(c);
+  d->step(before[0]);
+  REQUIRE(d->load_state(fresh->save_state()));
+  CHECK(same_tensor(d->step(after[0]).reward, fresh->step(after[0]).reward));
+}
+
+TEST_CASE("load_state: another env shape is refused with false, malformed state with an Error; the env is kept",
+          "[sim][env][checkpoint]") {
+  const NavEnvConfig c = checkpoint_config(3);
+  auto env = make_env(c);
+  for (const at::Tensor& u : random_actions(3, 3, 2)) env->step(u);
+  const std::vector<at::Tensor> good = env->save_state();
+  auto other = make_env(c);
+  other->step(random_actions(1, 3, 9)[0]);
+  const std::vector<at::Tensor> kept = other->save_state();
+
+  NavEnvConfig c4 = c;
+  c4.num_envs = 4;
+  CHECK_FALSE(make_env(c4)->load_state(good));
+  NavEnvConfig c64 = c;
+  c64.float64 = true;
+  CHECK_FALSE(make_env(c64)->load_state(good));
+
+  auto broken = [&](int k, at::Tensor t) {
+    std::vector<at::Tensor> s = good;
+    s[std::size_t(k)] = t;
+    return s;
+  };
+  std::vector<std::pair<std::string, std::vector<at::Tensor>>> cases;
+  cases.emplace_back("no tensors", std::vector<at::Tensor>{});
+  cases.emplace_back("a tensor missing", std::vector<at::Tensor>(good.begin(), good.end() - 1));
+  cases.emplace_back("format 2", broken(0, at::tensor({int64_t(2), int64_t(3), int64_t(0), good[0][3].item<int64_t>(),
+                                                       good[0][4].item<int64_t>(), good[0][5].item<int64_t>()})));
+  cases.emplace_back("header of floats", broken(0, good[0].to(at::kFloat)));
+  cases.emplace_back("state as float64", broken(1, good[1].to(at::kDouble)));
+  cases.emplace_back("state with 20 columns", broken(1, good[1].narrow(1, 0, 20).clone()));
+  cases.emplace_back("undefined parameters", broken(2, at::Tensor()));
+  cases.emplace_back("garbage start RNG", broken(5, at::full({40}, 65, at::kByte)));
+  cases.emplace_back("truncated actuator RNG", broken(6, good[6].narrow(0, 0, 100).clone()));
+  cases.emplace_back("observation RNG as int", broken(7, good[7].to(at::kInt)));
+  at::Tensor counters = good[8].clone();
+  counters[1][3] = int64_t(1) << 40;  // reference index far past the trajectory
+  cases.emplace_back("reference index out of range", broken(8, counters));
+  counters = good[8].clone();
+  counters[0][1] = int64_t(99);  // next waypoint past the last
+  cases.emplace_back("waypoint index out of range", broken(8, counters));
+  counters = good[8].clone();
+  counters[2][0] = int64_t(-1);
+  cases.emplace_back("negative step count", broken(8, counters));
+  cases.emplace_back("observation [3, 15]", broken(11, good[11].narrow(1, 0, 15).clone()));
+  for (const auto& [name, state] : cases) {
+    INFO(name);
+    CHECK_THROWS_AS(other->load_state(state), gradnav::Error);
+    CHECK(same_state(other->save_state(), kept));
+  }
+  CHECK_THROWS_WITH(other->load_state(broken(1, good[1].to(at::kDouble))),
+                    Catch::Contains("env state: the dynamic state is Double [3, 23], expected Float [3, 23]"));
+  CHECK(other->load_state(good));
+  CHECK(same_state(other->save_state(), good));
+}
+
+TEST_CASE("a NaN reward is replaced by 0 and counted", "[sim][env]") {
+  NavEnvConfig c = small_config(3);
+  c.render.enabled = false;
+  auto env = make_env(c);
+  QuadState s = env->state().detached();
+  s.p_W = s.p_W.clone();
+  s.p_W[1][0] = std::numeric_limits<double>::quiet_NaN();
+  env->set_state(s);
+  const StepResult r = env->step(hover_action(*env));
+  CHECK(r.nonfinite_rewards == 1);
+  CHECK(at::isfinite(r.reward).all().item<bool>());
+  CHECK(r.reward[1].item<double>() == 0.0);
+  REQUIRE(r.finished.size() == 1);
+  CHECK(r.finished[0].reason == Termination::kNonFinite);
+  CHECK(env->step(hover_action(*env)).nonfinite_rewards == 0);  // reset: finite again
 }
 
 TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env][config]") {
