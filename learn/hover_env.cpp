@@ -167,7 +167,8 @@ bool HoverEnv::load_state_tensors(const std::vector<at::Tensor>& t) {
   for (int64_t i = 0; i < n; ++i)
     if (s.data_ptr<int64_t>()[i] < 0 || s.data_ptr<int64_t>()[i] > std::numeric_limits<int>::max())
       throw Error("hover env state: env " + std::to_string(i) + ": step count out of range");
-  at::Generator gen = m.gen.clone();  // a rejected RNG state leaves the env unchanged
+  // A rejected RNG state leaves the env unchanged. A new generator, not m.gen.clone(), which leaks in LibTorch 1.13.
+  at::Generator gen = at::make_generator<at::CPUGeneratorImpl>();
   try {
     gen.set_state(t[3]);
   } catch (const std::exception& e) {

@@ -495,7 +495,7 @@ bool NavEnv::load_state(const std::vector<at::Tensor>& t) {
     in >> start_rng;
     if (in.fail() || !(in >> std::ws).eof()) throw Error(where + "unreadable start RNG state");
   }
-  at::Generator obs_gen = noise_->gen.clone();
+  at::Generator obs_gen = at::make_generator<at::CPUGeneratorImpl>();  // not clone(): it leaks in LibTorch 1.13
   try {
     obs_gen.set_state(t[kObservationRng]);
   } catch (const std::exception& e) {

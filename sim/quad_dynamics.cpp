@@ -217,9 +217,10 @@ QuadDynamics::~QuadDynamics() = default;
 at::Tensor QuadDynamics::rng_state() const { return rng_->gen.get_state(); }
 
 void QuadDynamics::set_rng_state(const at::Tensor& state) {
-  // On a copy first: a rejected state leaves the generator as it was.
+  // Into a new generator first: a rejected state leaves this one as it was.
   if (!state.defined()) throw Error("QuadDynamics: undefined actuator-noise generator state");
-  at::Generator g = rng_->gen.clone();
+  // A new generator rather than gen.clone(): LibTorch 1.13's Generator::clone() leaks the copy (refcount 2).
+  at::Generator g = at::make_generator<at::CPUGeneratorImpl>();
   try {
     g.set_state(state);
   } catch (const std::exception& e) {
