@@ -212,6 +212,8 @@ EvalResult evaluate(ShacTrainer& trainer, sim::NavEnv& env, const EvalOptions& o
   auto positions = [](const at::Tensor& priv) {
     return priv.slice(1, sim::obs_layout::kPrivPosition, sim::obs_layout::kPrivPosition + 3).to(at::kFloat).contiguous();
   };
+  // The trainer's LibTorch thread count, as in training (building a NavEnv sets its own render thread count).
+  torch::set_num_threads(cfg.num_threads);
   torch::NoGradGuard ng;
   sim::Observation obs = env.reset();
   torch::Tensor hist = trainer.new_history(n), prev = torch::zeros({n, 4});
@@ -404,10 +406,18 @@ cv::Mat top_view_image(const sim::NavEnv& env, const std::vector<DroneTrace>& tr
   cv::putText(img, "0", cv::Point(W + 45, 40 + H - 20), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
   int k = 0;
   for (const DroneTrace& t : traces) k += t.summary.success;
-  if (title.empty())
+  if (title.empty()) {
     std::snprintf(b, sizeof b, "%s: top view, speed-coloured, success %d/%d", sc.name.c_str(), k, int(traces.size()));
-  else
-    std::snprintf(b, sizeof b, "%s", title.c_str());
+  } else {
+    // OpenCV's Hershey fonts are ASCII only.
+    std::string t;
+    for (std::size_t i = 0; i < title.size(); ++i) {
+      if (title.compare(i, 2, "\u00b1") == 0) t += "+/-", ++i;
+      else if (static_cast<unsigned char>(title[i]) < 0x80) t += title[i];
+      else if ((static_cast<unsigned char>(title[i]) & 0xC0) != 0x80) t += '?';
+    }
+    std::snprintf(b, sizeof b, "%s", t.c_str());
+  }
   cv::putText(img, b, cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   return img;
 }
@@ -521,11 +531,17 @@ void reward_curves(const std::string& path, const std::string& title,
   const cv::Scalar colors[] = {{200, 80, 0}, {0, 140, 0}, {0, 0, 210}, {160, 0, 160}, {0, 140, 200}, {90, 90, 90}};
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
-    const cv::Scalar c = colors[k % 6];
     for (std::size_t i = 1; i < s.ep.size(); ++i)
-      cv::line(img, {X(s.ep[i - 1]), Y(s.ret[i - 1])}, {X(s.ep[i]), Y(s.ret[i])}, c, 2, cv::LINE_AA);
-    cv::line(img, {W - R - 210, T + 18 + 20 * int(k)}, {W - R - 180, T + 18 + 20 * int(k)}, c, 3, cv::LINE_AA);
-    put(s.label, {W - R - 172, T + 23 + 20 * int(k)}, cv::Scalar(0, 0, 0));
+      cv::line(img, {X(s.ep[i - 1]), Y(s.ret[i - 1])}, {X(s.ep[i]), Y(s.ret[i])}, colors[k % 6], 2, cv::LINE_AA);
+  }
+  // Legend in a box at the lower right (returns rise over training, towards the upper right).
+  const int lw = 220, lh = 20 * int(series.size()) + 10, lx = W - R - lw - 8, ly = H - B - lh - 8;
+  cv::rectangle(img, {lx, ly}, {lx + lw, ly + lh}, cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(img, {lx, ly}, {lx + lw, ly + lh}, cv::Scalar(120, 120, 120));
+  for (std::size_t k = 0; k < series.size(); ++k) {
+    const int y = ly + 18 + 20 * int(k);
+    cv::line(img, {lx + 8, y - 4}, {lx + 38, y - 4}, colors[k % 6], 3, cv::LINE_AA);
+    put(series[k].label, {lx + 46, y}, cv::Scalar(0, 0, 0));
   }
   char b[64];
   std::snprintf(b, sizeof b, "%.0f", r1);
