@@ -9,11 +9,12 @@
 //
 // Writes <out>/table.md, table.csv, reward_curves_<scene>.png, top_views_<scene>.png, configs/<scene>__<variant>.yaml
 // and runs/<scene>/<variant>/ (the training run folder of `gradnav train` with eval/ inside).
-//   --budget tiny   the CI smoke test: 2 epochs x 4 envs x horizon 8, 40-step episodes, 2 eval drones (~1 min).
+//   --budget tiny   the CI smoke test: 2 epochs x 4 envs x horizon 8, 40-step episodes, 2 eval drones (25 s for
+//                   all 10, measured at load ~4).
 //   --budget small  (default) experiments/configs/default.yaml (32 envs, horizon 32, small CNN, 600-step episodes)
-//                   with 50 epochs per training (51k env steps, a quarter of `gradnav train`'s default): 10 x 50
-//                   epochs at ~2.5 s/epoch on the idle 2-core machine ~ 21 min of training + ~3 min of evaluation
-//                   (estimate from the per-epoch time; the image-free variants render less and are faster).
+//                   with 50 epochs per training (51k env steps, a quarter of `gradnav train`'s default): 6 trainings
+//                   at ~2.5 s/epoch (RGB) and 4 at ~2 s/epoch (no RGB) on the idle 2-core machine ~ 20 min + ~2 min
+//                   of evaluation (estimate; measured 4-5 s/epoch with RGB at load ~5, so up to twice that).
 //   --budget paper  experiments/configs/paper.yaml: 128 envs, 600 epochs per training (GPU scale).
 #include <chrono>
 #include <cstdio>

@@ -17,8 +17,8 @@
 //                   2 eval drones.
 //   --budget small  (default) experiments/configs/default.yaml (32 envs, horizon 32), 5 rounds x 12 epochs per
 //                   scene = 180 epochs per method (the paper's 5 x 100 shortened 8x), 3 methods = 540 epochs:
-//                   ~23 min at ~2.5 s/epoch on the idle 2-core machine + ~3 min of evaluation (12 x 10 drones;
-//                   estimate).
+//                   ~21 min at ~2.5 s/epoch (~2 s without RGB, the depth method) on the idle 2-core machine + ~2 min
+//                   of evaluation (12 x 10 drones; estimate, up to twice that on a loaded machine). tiny: 27 s.
 //   --budget paper  experiments/configs/paper.yaml (128 envs), 5 rounds x 100 epochs per scene.
 #include <chrono>
 #include <cstdio>

@@ -15,7 +15,7 @@
 //   Without one a policy is trained first on long_traj_mid:
 //   --budget tiny   CI smoke test: 2 epochs x 4 envs, 40-step episodes, 4 drones (they never reach the gate).
 //   --budget small  (default) experiments/configs/default.yaml, 100 epochs (~4-5 min at ~2.5 s/epoch, idle
-//                   2-core machine; estimate), then 16 drones (~20 s).
+//                   2-core machine; estimate), then 16 drones (36 s measured with a trained policy at load ~4).
 //   --budget paper  experiments/configs/paper.yaml, 600 epochs.
 #include <algorithm>
 #include <cmath>
@@ -199,6 +199,9 @@ void register_latent_pca(CLI::App& parent) {
                             fmt_fixed(st.back().rms_2d, 6), fmt_fixed(ev1, 4), fmt_fixed(ev2, 4)});
       }
       // 1 m slices of s centred on the gate plane (the slice at 0 is the passing stage).
+      double gate_var = std::nan("");
+      int slices = 0, below_gate = 0;
+      std::vector<double> slice_vars;
       for (int b = -5; b <= 5; ++b) {
         std::vector<int> rows;
         for (int i = 0; i < m; ++i)
@@ -206,6 +209,11 @@ void register_latent_pca(CLI::App& parent) {
             rows.push_back(i);
         if (rows.empty()) continue;
         const Spread sp = spread(Z, Y2, rows, drone_of);
+        if (std::isfinite(sp.total_var)) {
+          ++slices;
+          if (b == 0) gate_var = sp.total_var;
+          else slice_vars.push_back(sp.total_var);
+        }
         char name[48];
         std::snprintf(name, sizeof name, "[%+.1f, %+.1f)%s", b - 0.5, b + 0.5, b == 0 ? " gate" : "");
         slice_table.rows.push_back({policy, sc.name, name, std::to_string(sp.samples), fmt_fixed(sp.total_var, 4)});
@@ -227,6 +235,13 @@ void register_latent_pca(CLI::App& parent) {
                       policy.c_str(), sc.name.c_str(), st[0].samples, st[1].samples, st[2].samples);
       }
       verdicts += b;
+      if (std::isfinite(gate_var) && slices > 1) {
+        for (double v : slice_vars) below_gate += v < gate_var;
+        std::snprintf(b, sizeof b,
+                      "- Among the %d 1 m slices of s, the gate slice ranks %d by total variance (1 = most compact).\n",
+                      slices, below_gate + 1);
+        verdicts += b;
+      }
       scatter(out + "/latent_pca_" + tag + ".png", Y2, stage, ev1, ev2,
               "CENet latent z_t (" + std::to_string(L) + "-D) by stage, " + sc.name + ", " + std::to_string(drones) +
                   " drones",
