@@ -8,6 +8,7 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
+#include "learn/archive_check.h"
 #include "render/error.h"
 
 namespace gradnav::learn {
@@ -450,6 +451,7 @@ void ShacTrainer::load(const std::string& path) {
 }
 
 void ShacTrainer::load_impl(const std::string& path) {
+  check_archive(path);  // LibTorch does not check the records' CRCs, and a corrupted code record can crash it
   torch::serialize::InputArchive ar;
   try {
     ar.load_from(path);
@@ -520,7 +522,8 @@ void ShacTrainer::load_impl(const std::string& path) {
     auto expect = [&](const torch::Tensor& t, torch::ScalarType type, std::vector<int64_t> shape, const char* key) {
       if (t.scalar_type() == type && t.sizes() == torch::IntArrayRef(shape)) return;
       throw Error(path + ": malformed checkpoint ('" + key + "' is " + c10::toString(t.scalar_type()) + " " +
-                  c10::str(t.sizes()) + ", expected " + c10::toString(type) + " " + c10::str(torch::IntArrayRef(shape)) + ")");
+                  c10::str(t.sizes()) + ", expected " + c10::toString(type) + " " +
+                  c10::str(torch::IntArrayRef(shape)) + ")");
     };
     bool restored = false;
     if (hist.dim() == 3 && hist.size(0) == N) {  // else saved with another num_envs: the envs start afresh
@@ -552,6 +555,7 @@ void ShacTrainer::load_impl(const std::string& path) {
 
 std::string ShacTrainer::read_config_text(const std::string& path) {
   if (!std::filesystem::exists(path)) throw Error(path + ": checkpoint not found");
+  check_archive(path);
   torch::serialize::InputArchive ar;
   torch::Tensor t;
   try {

@@ -1,6 +1,7 @@
 // Corrupted checkpoints (issue 8, crash safety): a truncated, bit-flipped, foreign or incomplete checkpoint file
 // is refused with a gradnav::Error naming the file -- never a crash, and never LibTorch's own c10::Error, which
-// the CLI reports as an internal error.
+// the CLI reports as an internal error. The archive is CRC-checked before LibTorch reads it
+// (learn/archive_check.h).
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
@@ -115,10 +116,24 @@ TEST_CASE("corrupted checkpoints are refused with a gradnav::Error naming the fi
       write_bytes(p, b);
       const std::string outcome = load_outcome(trainer, p);
       INFO("flip at byte " << at << ": " << outcome.substr(0, 400));
-      // Flips inside stored tensor data can pass the archive's checks (no checksum on them): then the load
-      // succeeds with other numbers, which is not a crash. Anything but a gradnav::Error or success is a finding.
+      // Every record is CRC-checked (learn/archive_check.h), but flips in the zip headers' alignment padding or
+      // timestamps can pass: then the load succeeds, which is not a crash. Anything but a gradnav::Error or
+      // success is a finding.
       CHECK((outcome == "no error" || outcome.rfind("gradnav::Error: " + p + ": ", 0) == 0));
     }
+  }
+  SECTION("one flipped bit in a TorchScript code record is refused by the CRC check") {
+    // LibTorch 1.13 reads the records without checking their CRC-32, and this very flip in a module's code
+    // record made its script parser crash (SIGSEGV; found by fuzz/fuzz_checkpoint.cpp).
+    std::string b = bytes;
+    const std::size_t at = b.find("__parameters__");
+    REQUIRE(at != std::string::npos);
+    b[at + 5] = char(b[at + 5] ^ 0x20);  // "__parAmeters__"
+    const std::string p = tmp.path("code_flip.pt");
+    write_bytes(p, b);
+    check_refused(trainer, p);
+    CHECK_THROWS_WITH(trainer.load(p), Catch::Contains("CRC-32 mismatch"));
+    CHECK_THROWS_WITH(ShacTrainer::read_config_text(p), Catch::Contains("CRC-32 mismatch"));
   }
   SECTION("a valid LibTorch archive that is not a gradnav checkpoint") {
     torch::serialize::OutputArchive ar;

@@ -1,0 +1,18 @@
+// Integrity check of a checkpoint file before LibTorch reads it (learn/shac.h load, read_config_text).
+// A checkpoint is a zip archive (LibTorch's PyTorchStreamWriter, stored records). LibTorch 1.13 reads it without
+// checking the records' CRC-32, so a flipped bit in a TorchScript code record reaches its script parser, which
+// can crash the process (SIGSEGV, found by fuzz/fuzz_checkpoint.cpp). This reader walks the central directory,
+// checks every record's bounds, local header and CRC-32, and throws gradnav::Error
+// "<path>: corrupted checkpoint (...)" naming the first bad record. No LibTorch here (zlib for CRC and inflate).
+#pragma once
+
+#include <string>
+
+namespace gradnav::learn {
+
+// Throws gradnav::Error unless `path` is a complete zip archive whose records all match their CRC-32. Records
+// are stored or deflated (LibTorch deflates some code records; they are inflated, in 64 KiB pieces, to check
+// them); zip64 archives (records or offsets over 4 GiB) are read too.
+void check_archive(const std::string& path);
+
+}  // namespace gradnav::learn
