@@ -1,7 +1,7 @@
 # libFuzzer targets for the file readers (docs/reliability.md; scripts/fuzz.sh builds and runs them).
 # Needs clang: configure with CXX=clang++ -DGRADNAV_FUZZ=ON. The readers' sources are compiled here, with
 # coverage instrumentation and ASan+UBSan, rather than linking the module libraries: a fuzz build then compiles
-# six files instead of the rasterizer, OMPL/Ceres code and LibTorch.
+# a dozen files instead of the rasterizer and OMPL/Ceres code.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "GRADNAV_FUZZ=ON needs clang for libFuzzer (configure with CXX=clang++)")
 endif()
@@ -29,4 +29,28 @@ foreach(t IN LISTS GRADNAV_FUZZ_TARGETS)
   target_link_options(${t} PRIVATE ${_fuzz_link})
   target_link_libraries(${t} PRIVATE gradnav_fuzz_readers)
 endforeach()
+
+# The training config and checkpoint readers need LibTorch (the hover task's config lives with its tensor code;
+# checkpoints are LibTorch archives). LibTorch is linked as installed, not instrumented; only the six learn/
+# and sim/ sources below are compiled here (no OMPL, Ceres, rasterizer or navigation env).
+option(GRADNAV_FUZZ_LIBTORCH "Build the LibTorch-based fuzz targets (train_config, checkpoint)" ON)
+if(GRADNAV_FUZZ_LIBTORCH)
+  find_package(Torch REQUIRED)
+  find_package(ZLIB REQUIRED)
+  add_library(gradnav_fuzz_learn STATIC
+    ${_root}/learn/train_config.cpp ${_root}/learn/hover_env.cpp ${_root}/learn/shac.cpp ${_root}/learn/networks.cpp
+    ${_root}/learn/archive_check.cpp ${_root}/sim/quad_dynamics.cpp)
+  target_compile_options(gradnav_fuzz_learn PRIVATE ${_fuzz_compile})
+  target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch ZLIB::ZLIB)
+  # <torch/torch.h> dominates the build: precompile it once for the library and the checkpoint target.
+  target_precompile_headers(gradnav_fuzz_learn PRIVATE <torch/torch.h>)
+  foreach(t fuzz_train_config fuzz_checkpoint)
+    add_executable(${t} ${t}.cpp)
+    target_compile_options(${t} PRIVATE ${_fuzz_compile})
+    target_link_options(${t} PRIVATE ${_fuzz_link})
+    target_link_libraries(${t} PRIVATE gradnav_fuzz_learn)
+    list(APPEND GRADNAV_FUZZ_TARGETS ${t})
+  endforeach()
+  target_precompile_headers(fuzz_checkpoint REUSE_FROM gradnav_fuzz_learn)
+endif()
 add_custom_target(fuzz_all DEPENDS ${GRADNAV_FUZZ_TARGETS})

@@ -56,11 +56,9 @@ inline void write_input(const std::string& path, const std::uint8_t* data, std::
   std::fclose(f);
 }
 
-// Runs `read(path)` on the input; returns 0 (libFuzzer's "keep going") unless a finding aborts.
+// Runs `read(path)` on a file already written; returns 0 (libFuzzer's "keep going") unless a finding aborts.
 template <class Read>
-int run_reader(const std::uint8_t* data, std::size_t size, const char* suffix, Read&& read) {
-  const std::string& path = temp_path(suffix);
-  write_input(path, data, size);
+int check_reader(const std::string& path, Read&& read) {
   try {
     read(path);
     static const bool verbose = std::getenv("GRADNAV_FUZZ_VERBOSE") != nullptr;
@@ -78,6 +76,14 @@ int run_reader(const std::uint8_t* data, std::size_t size, const char* suffix, R
     std::abort();
   }
   return 0;
+}
+
+// Writes the input to the temp file and runs `read(path)` on it (check_reader).
+template <class Read>
+int run_reader(const std::uint8_t* data, std::size_t size, const char* suffix, Read&& read) {
+  const std::string& path = temp_path(suffix);
+  write_input(path, data, size);
+  return check_reader(path, read);
 }
 
 }  // namespace gradnav::fuzz

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/, clang, ASan+UBSan) in build-fuzz and runs each for a bounded time.
-#   scripts/fuzz.sh [seconds per target, default 15] [target ...]     targets: ply splat scene_yaml trajectory_csv env_config
-# Seeds: tests/fuzz/corpus/<target>/ (read only). Inputs that reach new code go to build-fuzz/corpus/<target>/,
+#   scripts/fuzz.sh [seconds per target, default 15] [target ...]
+#     targets: ply splat scene_yaml trajectory_csv env_config (readers only) train_config checkpoint (LibTorch)
+# Seeds: tests/fuzz/corpus/<target>/ (read only), except checkpoint's: a tiny valid checkpoint and one input per
+# archive record, written by the target itself into build-fuzz/seeds/checkpoint before each run (they must match
+# this build's checkpoint layout; fuzz/fuzz_checkpoint.cpp). Inputs that reach new code go to build-fuzz/corpus/<target>/,
 # which persists between runs. A finding (crash, sanitizer report, a non-gradnav::Error exception, a timeout, an
 # allocation over the limits below) is saved to build-fuzz/findings/<target>/ and makes the script exit 1.
 # Reproduce one with: build-fuzz/fuzz/fuzz_<target> <file>   (GRADNAV_FUZZ_VERBOSE=1 prints the reader's verdict)
@@ -10,30 +13,34 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-15}
 shift || true
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(ply splat scene_yaml trajectory_csv env_config)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(ply splat scene_yaml trajectory_csv env_config train_config checkpoint)
 BUILD_DIR=${GRADNAV_FUZZ_BUILD_DIR:-build-fuzz}
 # Inputs are at most a few KiB, so no reader has a reason to allocate 128 MiB at once or use 1 GiB in all.
 MALLOC_LIMIT_MB=${GRADNAV_FUZZ_MALLOC_LIMIT_MB:-128}
 RSS_LIMIT_MB=${GRADNAV_FUZZ_RSS_LIMIT_MB:-1024}
 
 command -v clang++ >/dev/null || { echo "[fuzz] clang++ not found (scripts/setup.sh installs clang)" >&2; exit 2; }
-# Only the readers are compiled for fuzzing (fuzz/CMakeLists.txt); the modules are switched off to keep the
-# configure step short.
+# Only the readers (and, for train_config and checkpoint, five learn/ and sim/ sources against the installed
+# LibTorch) are compiled for fuzzing (fuzz/CMakeLists.txt); the modules are switched off to keep the build short.
 CC=clang CXX=clang++ cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGRADNAV_FUZZ=ON \
   -DGRADNAV_BUILD_TESTS=OFF -DGRADNAV_WITH_planning=OFF -DGRADNAV_WITH_sim=OFF -DGRADNAV_WITH_learn=OFF >/dev/null
 ninja -C "$BUILD_DIR" -j "${GRADNAV_JOBS:-2}" $(printf 'fuzz_%s ' "${TARGETS[@]}") | grep -v '^\[' || true
 
+# libFuzzer takes one dictionary: the training config's is the YAML one plus its own keys.
+cat fuzz/yaml.dict fuzz/train_config.dict > "$BUILD_DIR/train_config.dict"
 dict_of() {
   case "$1" in
     ply) echo fuzz/ply.dict ;;
     trajectory_csv) echo fuzz/csv.dict ;;
     scene_yaml | env_config) echo fuzz/yaml.dict ;;
+    train_config) echo "$BUILD_DIR/train_config.dict" ;;
     *) echo "" ;;
   esac
 }
 max_len_of() {
   case "$1" in
     ply) echo 16384 ;;
+    checkpoint) echo 131072 ;;  # the whole-file seed (a tiny valid checkpoint) is ~120 KiB
     *) echo 8192 ;;
   esac
 }
@@ -45,6 +52,11 @@ summary=()
 for t in "${TARGETS[@]}"; do
   bin="$BUILD_DIR/fuzz/fuzz_$t"
   seeds="tests/fuzz/corpus/$t"
+  if [ "$t" = checkpoint ]; then
+    seeds="$BUILD_DIR/seeds/checkpoint"
+    rm -rf "$seeds" && mkdir -p "$seeds"
+    GRADNAV_FUZZ_WRITE_SEEDS="$seeds" "$bin" >/dev/null 2>&1 || { echo "[fuzz] writing the checkpoint seeds failed" >&2; exit 1; }
+  fi
   work="$BUILD_DIR/corpus/$t"
   findings="$BUILD_DIR/findings/$t"
   log="$BUILD_DIR/fuzz_$t.log"
