@@ -1,5 +1,7 @@
 #include "learn/shac.h"
 
+#include <malloc.h>
+
 #include <chrono>
 #include <cstring>
 #include <cmath>
@@ -7,6 +9,7 @@
 #include <limits>
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <c10/core/CPUAllocator.h>
 
 #include "learn/archive_check.h"
 #include "render/error.h"
@@ -372,10 +375,79 @@ void get(torch::serialize::InputArchive& ar, const std::string& key, torch::nn::
   ar.read(key, sub);
   m.load(sub);
 }
-torch::Tensor read_tensor(torch::serialize::InputArchive& ar, const std::string& key) {
+// LibTorch 1.13 sizes a loaded tensor's storage from the archive's pickled table, not from the record that holds
+// its bytes, so a short record gives a tensor that reads and writes past its allocation (heap corruption; found
+// by fuzz/fuzz_checkpoint.cpp). Every tensor taken from a checkpoint is checked against its storage and the
+// allocation behind it (malloc_usable_size: exact under ASan; with glibc a record short by less than the
+// allocator's rounding passes, and then the tensor stays inside its allocation).
+void check_storage(const torch::Tensor& t, const std::string& path, const std::string& what) {
+  if (!t.defined() || !t.has_storage() || t.numel() == 0) return;
+  const c10::Storage& s = t.storage();
+  int64_t last = t.storage_offset(), bytes = 0;
+  bool overflow = last < 0;
+  for (int64_t d = 0; d < t.dim() && !overflow; ++d) {
+    int64_t span = 0;
+    overflow = t.stride(d) < 0 || __builtin_mul_overflow(t.size(d) - 1, t.stride(d), &span) ||
+               __builtin_add_overflow(last, span, &last);
+  }
+  overflow = overflow || __builtin_add_overflow(last, int64_t(1), &last) ||
+             __builtin_mul_overflow(last, int64_t(t.element_size()), &bytes);
+  if (overflow || std::size_t(bytes) > s.nbytes())
+    throw Error(path + ": malformed checkpoint (tensor '" + what + "' extends past its storage)");
+  // A storage from LibTorch's CPU allocator (posix_memalign; the archive reader allocates records there) is one
+  // whole allocation, whose usable size bounds what may be touched.
+  const at::DataPtr& p = s.data_ptr();
+  if (p.get() == nullptr) throw Error(path + ": malformed checkpoint (tensor '" + what + "' has no data)");
+  if (p.get() != p.get_context() || p.get_deleter() != c10::GetCPUAllocator()->raw_deleter()) return;
+  const std::size_t usable = malloc_usable_size(p.get());
+  if (usable < s.nbytes())
+    throw Error(path + ": malformed checkpoint (tensor '" + what + "' has " + std::to_string(usable) +
+                " bytes of data for " + std::to_string(s.nbytes()) + ")");
+}
+
+torch::Tensor read_tensor(torch::serialize::InputArchive& ar, const std::string& key, const std::string& path) {
   torch::Tensor t;  // a fresh tensor each time: reading into one that holds archive storage cannot resize it
   ar.read(key, t);
+  check_storage(t, path, key);
   return t;
+}
+
+// Shapes of a module's parameters and buffers, by name (a load must not change them: LibTorch's set_() would).
+std::vector<std::pair<std::string, std::vector<int64_t>>> shapes(const torch::nn::Module& m) {
+  std::vector<std::pair<std::string, std::vector<int64_t>>> out;
+  for (const auto& p : m.named_parameters(true)) out.emplace_back(p.key(), p.value().sizes().vec());
+  for (const auto& b : m.named_buffers(true)) out.emplace_back(b.key(), b.value().sizes().vec());
+  return out;
+}
+
+// The module as loaded: same shapes as before, every tensor within its storage.
+void check_loaded(const torch::nn::Module& m, const std::string& key, const std::string& path,
+                  const std::vector<std::pair<std::string, std::vector<int64_t>>>& before) {
+  if (shapes(m) != before) throw Error(path + ": checkpoint does not match the networks of this configuration ('" +
+                                       key + "' has other parameter shapes)");
+  for (const auto& p : m.named_parameters(true)) check_storage(p.value(), path, key + "." + p.key());
+  for (const auto& b : m.named_buffers(true)) check_storage(b.value(), path, key + "." + b.key());
+}
+
+// AdamW's per-parameter state as loaded: the parameter's shape and dtype, within its storage.
+void check_loaded(const torch::optim::AdamW& opt, const std::string& key, const std::string& path) {
+  int k = 0;
+  for (const auto& group : opt.param_groups()) {
+    for (const torch::Tensor& param : group.params()) {
+      const std::string what = key + " state " + std::to_string(k++);
+      const auto it = opt.state().find(c10::guts::to_string(param.unsafeGetTensorImpl()));
+      if (it == opt.state().end()) continue;
+      const auto* st = dynamic_cast<const torch::optim::AdamWParamState*>(it->second.get());
+      if (st == nullptr) throw Error(path + ": malformed checkpoint ('" + what + "' is not an AdamW state)");
+      for (const torch::Tensor& t : {st->exp_avg(), st->exp_avg_sq(), st->max_exp_avg_sq()}) {
+        if (!t.defined()) continue;
+        if (t.sizes() != param.sizes() || t.scalar_type() != param.scalar_type())
+          throw Error(path + ": malformed checkpoint ('" + what + "' has shape " + c10::str(t.sizes()) +
+                      " for a parameter of shape " + c10::str(param.sizes()) + ")");
+        check_storage(t, path, what);
+      }
+    }
+  }
 }
 torch::Tensor text_tensor(const std::string& s) {
   torch::Tensor t = torch::empty({int64_t(s.size())}, torch::kUInt8);
@@ -458,7 +530,7 @@ void ShacTrainer::load_impl(const std::string& path) {
   } catch (const std::exception& e) {
     throw Error(path + ": not a gradnav checkpoint (" + std::string(e.what()).substr(0, 200) + ")");
   }
-  const torch::Tensor dims = read_tensor(ar, "dims");
+  const torch::Tensor dims = read_tensor(ar, "dims", path);
   if (dims.dim() != 1 || dims.numel() != 5) throw Error(path + ": malformed checkpoint ('dims' has " +
                                                         std::to_string(dims.numel()) + " entries, expected 5)");
   const std::vector<int64_t> want{obs_dim_, priv_dim_, int64_t(cfg_.embedding), int64_t(cfg_.latent),
@@ -468,18 +540,20 @@ void ShacTrainer::load_impl(const std::string& path) {
       throw Error(path + ": checkpoint dimensions (obs, privileged, embedding, latent, history) = " +
                   c10::str(dims) + " do not match this configuration");
   try {
-    get(ar, "actor", *actor_);
-    get(ar, "critic", *critic_);
-    get(ar, "target_critic", *target_critic_);
-    get(ar, "cenet", *cenet_);
-    get(ar, "visual", *visual_);
-    get(ar, "rms_actor", *rms_actor_);
-    get(ar, "rms_critic", *rms_critic_);
+    for (auto [key, m] : std::initializer_list<std::pair<const char*, torch::nn::Module*>>{
+             {"actor", actor_.get()}, {"critic", critic_.get()}, {"target_critic", target_critic_.get()},
+             {"cenet", cenet_.get()}, {"visual", visual_.get()}, {"rms_actor", rms_actor_.get()},
+             {"rms_critic", rms_critic_.get()}}) {
+      const auto before = shapes(*m);
+      get(ar, key, *m);
+      check_loaded(*m, key, path, before);
+    }
     for (auto [key, opt] : {std::pair{"actor_opt", actor_opt_.get()}, {"critic_opt", critic_opt_.get()},
                             {"cenet_opt", cenet_opt_.get()}}) {
       torch::serialize::InputArchive sub;
       ar.read(key, sub);
       opt->load(sub);
+      check_loaded(*opt, key, path);
     }
   } catch (const gradnav::Error&) {
     throw;
@@ -487,25 +561,26 @@ void ShacTrainer::load_impl(const std::string& path) {
     throw Error(path + ": checkpoint does not match the networks of this configuration (" +
                 std::string(e.what()).substr(0, 300) + ")");
   }
-  const torch::Tensor counters = read_tensor(ar, "counters");
+  const torch::Tensor counters = read_tensor(ar, "counters", path);
   epoch_ = int(counters[0].item<int64_t>());
   skipped_ = int(counters[1].item<int64_t>());
   episodes_ = int(counters[2].item<int64_t>());
-  best_return_ = read_tensor(ar, "best_return").item<double>();
-  ep_returns_ = tensor_deque(read_tensor(ar, "ep_returns"));
-  ep_lengths_ = tensor_deque(read_tensor(ar, "ep_lengths"));
-  ep_success_ = tensor_deque(read_tensor(ar, "ep_success"));
-  gen_.set_state(read_tensor(ar, "gen_state"));
+  best_return_ = read_tensor(ar, "best_return", path).item<double>();
+  ep_returns_ = tensor_deque(read_tensor(ar, "ep_returns", path));
+  ep_lengths_ = tensor_deque(read_tensor(ar, "ep_lengths", path));
+  ep_success_ = tensor_deque(read_tensor(ar, "ep_success", path));
+  gen_.set_state(read_tensor(ar, "gen_state", path));
   diverged_total_ = nonfinite_rewards_total_ = 0;
   {
     torch::Tensor f;  // absent from checkpoints written before the fault counts existed
     if (ar.try_read("fault_totals", f)) {
+      check_storage(f, path, "fault_totals");
       if (f.dim() != 1 || f.numel() != 2) throw Error(path + ": malformed checkpoint ('fault_totals')");
       diverged_total_ = int(f[0].item<int64_t>());
       nonfinite_rewards_total_ = int(f[1].item<int64_t>());
     }
   }
-  const torch::Tensor carry = read_tensor(ar, "carry");
+  const torch::Tensor carry = read_tensor(ar, "carry", path);
   if (carry.dim() != 1 || carry.numel() != 2) throw Error(path + ": malformed checkpoint ('carry')");
   started_ = false;
   env_restored_ = false;
@@ -514,11 +589,12 @@ void ShacTrainer::load_impl(const std::string& path) {
     if (count < 0 || count > 1024) throw Error(path + ": malformed checkpoint ('carry' lists " +
                                                std::to_string(count) + " env state tensors)");
     std::vector<at::Tensor> env_state(static_cast<std::size_t>(count));
-    for (std::size_t k = 0; k < env_state.size(); ++k) env_state[k] = read_tensor(ar, "env_state_" + std::to_string(k));
+    for (std::size_t k = 0; k < env_state.size(); ++k)
+      env_state[k] = read_tensor(ar, "env_state_" + std::to_string(k), path);
     // The rollout carry-over, checked before the env is touched: training would index into it.
     const int64_t N = env_.num_envs();
-    const torch::Tensor hist = read_tensor(ar, "hist"), e_cur = read_tensor(ar, "e_cur");
-    const torch::Tensor lpf_prev = read_tensor(ar, "lpf_prev"), fresh = read_tensor(ar, "fresh");
+    const torch::Tensor hist = read_tensor(ar, "hist", path), e_cur = read_tensor(ar, "e_cur", path);
+    const torch::Tensor lpf_prev = read_tensor(ar, "lpf_prev", path), fresh = read_tensor(ar, "fresh", path);
     auto expect = [&](const torch::Tensor& t, torch::ScalarType type, std::vector<int64_t> shape, const char* key) {
       if (t.scalar_type() == type && t.sizes() == torch::IntArrayRef(shape)) return;
       throw Error(path + ": malformed checkpoint ('" + key + "' is " + c10::toString(t.scalar_type()) + " " +
@@ -546,7 +622,10 @@ void ShacTrainer::load_impl(const std::string& path) {
       cur_ = env_.observation();
       if (!cur_.rgb.defined()) {
         torch::Tensor rgb;
-        if (ar.try_read("cur_rgb", rgb)) cur_.rgb = rgb;
+        if (ar.try_read("cur_rgb", rgb)) {
+          check_storage(rgb, path, "cur_rgb");
+          cur_.rgb = rgb;
+        }
       }
       started_ = true;
     }
@@ -564,6 +643,7 @@ std::string ShacTrainer::read_config_text(const std::string& path) {
   } catch (const std::exception& e) {
     throw Error(path + ": not a gradnav checkpoint (" + first_line(e.what()) + ")");
   }
+  check_storage(t, path, "config_yaml");
   if (t.scalar_type() != torch::kUInt8 || t.dim() != 1) throw Error(path + ": malformed checkpoint ('config_yaml')");
   t = t.contiguous();
   return std::string(reinterpret_cast<const char*>(t.data_ptr<uint8_t>()), size_t(t.numel()));

@@ -2,7 +2,7 @@
 // is refused with a gradnav::Error naming the file -- never a crash, and never LibTorch's own c10::Error, which
 // the CLI reports as an internal error. The archive is CRC-checked before LibTorch reads it
 // (learn/archive_check.h).
-#include <catch2/catch.hpp>
+#include "tests/sim/torch_catch.h"
 
 #include <unistd.h>
 
@@ -12,6 +12,7 @@
 #include <random>
 #include <string>
 
+#include <caffe2/serialize/inline_container.h>
 #include <torch/torch.h>
 
 #include "learn/hover_env.h"
@@ -67,6 +68,10 @@ std::string load_outcome(ShacTrainer& t, const std::string& path) {
     return std::string("other: ") + e.what();
   }
   return "no error";
+}
+
+std::size_t size_of(caffe2::serialize::PyTorchStreamReader& r, const std::string& record) {
+  return std::get<1>(r.getRecord(record));
 }
 
 void check_refused(ShacTrainer& t, const std::string& path) {
@@ -134,6 +139,45 @@ TEST_CASE("corrupted checkpoints are refused with a gradnav::Error naming the fi
     check_refused(trainer, p);
     CHECK_THROWS_WITH(trainer.load(p), Catch::Contains("CRC-32 mismatch"));
     CHECK_THROWS_WITH(ShacTrainer::read_config_text(p), Catch::Contains("CRC-32 mismatch"));
+  }
+  SECTION("every tensor record cut short, in an archive with valid CRCs") {
+    // LibTorch 1.13 takes a tensor's size from the pickled table, not from its record, so a short record gave a
+    // tensor reaching past its allocation (a heap overflow found by fuzz/fuzz_checkpoint.cpp).
+    caffe2::serialize::PyTorchStreamReader reader(good);
+    std::vector<std::string> names = reader.getAllRecords();
+    int cut = 0, refused = 0;
+    for (const std::string& victim : names) {
+      if (victim.rfind("data/", 0) != 0) continue;
+      const std::string p = tmp.path("short.pt");
+      {
+        caffe2::serialize::PyTorchStreamWriter w(p);
+        for (const std::string& n : names) {
+          if (n == "version" || n == ".data/version") continue;
+          auto [data, size] = reader.getRecord(n);
+          w.writeRecord(n, data.get(), n == victim ? size / 2 : size);
+        }
+        w.writeEndOfFile();
+      }
+      HoverEnv env2(cfg.hover);
+      ShacTrainer fresh(cfg, env2);
+      const std::string outcome = load_outcome(fresh, p);
+      INFO("record " << victim << ": " << outcome.substr(0, 300));
+      ++cut;
+      if (outcome.rfind("gradnav::Error: " + p + ": ", 0) == 0) {
+        ++refused;
+        continue;
+      }
+      // Accepted only where the cut lies within the allocator's rounding of the record's allocation (glibc
+      // rounds small 64-byte-aligned blocks up by tens of bytes): the tensor then stays inside memory it owns.
+      // AddressSanitizer's allocator is exact, so there every cut is refused.
+#if defined(__SANITIZE_ADDRESS__)
+      FAIL_CHECK("accepted under AddressSanitizer");
+#endif
+      CHECK(outcome == "no error");
+      CHECK(size_of(reader, victim) <= 128);
+    }
+    CHECK(cut > 20);
+    CHECK(refused > cut / 2);
   }
   SECTION("a valid LibTorch archive that is not a gradnav checkpoint") {
     torch::serialize::OutputArchive ar;
