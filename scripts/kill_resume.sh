@@ -3,8 +3,10 @@
 # checkpoints/last.pt each time, and checks that the finished run's metrics CSV equals an uninterrupted run's
 # (every column but the wall-clock ones, seconds and fps) and that every checkpoint left behind loads.
 #   scripts/kill_resume.sh [kills, default 10] [epochs, default 40]
-# Env: GRADNAV_BUILD_DIR (default build): uses <dir>/experiments/gradnav. The task is the state-only hover task
-# with small networks (~0.3 s per epoch), so the whole check takes about a minute.
+# Env: GRADNAV_BUILD_DIR (default build): uses <dir>/experiments/gradnav. GRADNAV_KILL_TASK: hover (default; the
+# state-only task with small networks, ~0.3 s per epoch, so the whole check takes about a minute) or nav (the
+# navigation env, 4 drones, 32 x 18 images, route reference on long_traj_mid from $GRADNAV_SCENE_DIR or ./scenes,
+# short episodes so that resets fall between kills; the env state is in the checkpoint).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 KILLS=${1:-10}
@@ -15,6 +17,23 @@ tmp=$(mktemp -d /tmp/gradnav_kill_resume.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 BIN="$tmp/gradnav"
 cp "$BIN_SRC" "$BIN"  # a private copy: a rebuild of the build tree during the run cannot swap it
+TASK=${GRADNAV_KILL_TASK:-hover}
+if [ "$TASK" = nav ]; then
+  cat > "$tmp/hover.yaml" <<'YAML'
+task: nav
+seed: 3
+num_threads: 1
+horizon: 8
+save_interval: 0
+actor: {units: [32, 32], lr: 2e-3}
+critic: {units: [32, 32], lr: 2e-3, iterations: 2, num_batch: 2}
+cenet: {encoder_units: [32], decoder_units: [32], latent: 4, lr: 1e-3}
+visual: {embedding: 8}
+optim: {lr_schedule: constant}
+env: {num_envs: 4, episode_length: 20, num_threads: 1, seed: 5, render: {width: 32, height: 18},
+      reference: {source: route}, start: {velocity_range: 0.3}}
+YAML
+else
 cat > "$tmp/hover.yaml" <<'YAML'
 task: hover
 seed: 3
@@ -27,12 +46,13 @@ cenet: {encoder_units: [32], decoder_units: [32], latent: 4, lr: 1e-3}
 optim: {lr_schedule: constant}
 hover: {num_envs: 16, episode_length: 60, seed: 5}
 YAML
+fi
 train() { "$BIN" train --config "$tmp/hover.yaml" --epochs "$EPOCHS" -q "$@"; }
 
 start=$(date +%s.%N)
 train -o "$tmp/ref" >/dev/null
 T=$(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
-echo "[kill_resume] uninterrupted run: $EPOCHS epochs in $T s"
+echo "[kill_resume] uninterrupted run ($TASK task): $EPOCHS epochs in $T s"
 # Kill delays uniform in [0.2 s, 2 T / kills]: on average the kills spread over the run, landing in start-up,
 # mid-epoch and checkpoint writes alike.
 MAX_DELAY=$(awk -v t="$T" -v k="$KILLS" 'BEGIN { printf "%.2f", 2 * t / k }')
