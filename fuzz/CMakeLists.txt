@@ -40,7 +40,7 @@ if(GRADNAV_FUZZ_LIBTORCH)
   find_package(ZLIB REQUIRED)
   add_library(gradnav_fuzz_learn STATIC
     ${_root}/learn/train_config.cpp ${_root}/learn/hover_env.cpp ${_root}/learn/shac.cpp ${_root}/learn/networks.cpp
-    ${_root}/learn/archive_check.cpp ${_root}/sim/quad_dynamics.cpp)
+    ${_root}/learn/archive_check.cpp ${_root}/learn/policy_inputs.cpp ${_root}/sim/quad_dynamics.cpp)
   target_compile_options(gradnav_fuzz_learn PRIVATE ${_fuzz_compile})
   target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch ZLIB::ZLIB)
   # <torch/torch.h> dominates the build: precompile it once for the library and the checkpoint target.
