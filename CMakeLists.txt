@@ -25,6 +25,11 @@ endif()
 if(GRADNAV_NATIVE)
   add_compile_options(-march=native)
 endif()
+# Our template instantiations stay inside our binaries: a shared library that emits the same instantiation (OMPL's
+# JacobiSVD<MatrixXd> in ProjectionMatrix::ComputeRandom) would otherwise bind to the executable's copy, compiled
+# with other flags (-march=native), and OMPL then frees memory laid out by our copy ("double free" in `gradnav plan`
+# once the latent-pca program instantiated the SVD). Nothing here is meant to be called from a shared library.
+add_compile_options(-fvisibility=hidden -fvisibility-inlines-hidden)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
