@@ -14,23 +14,13 @@
 #include "learn/train_config.h"
 #include "learn/train_env.h"
 #include "render/scene_synth.h"
+#include "tests/sim/nav_test_scene.h"
 #include "sim/nav_env.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
 
 namespace {
-
-// A coarse long_traj_mid (fast to render), shared by the tests.
-const SynthScene& test_scene() {
-  static const SynthScene scene = [] {
-    SynthOptions o;
-    o.seed = 1;
-    o.target_gaussians = 12000;
-    return synthesize_scene("long_traj_mid", o);
-  }();
-  return scene;
-}
 
 // 4 envs, 32 x 18 images, 10-step episodes (resets inside the run), every env RNG on (starts, domain
 // randomization, actuator and observation noise), small networks.
@@ -58,7 +48,7 @@ env:
 }
 
 std::unique_ptr<NavEnvAdapter> make_nav(const TrainConfig& c) {
-  return std::make_unique<NavEnvAdapter>(std::make_unique<sim::NavEnv>(c.env, test_scene().spec, test_scene().cloud));
+  return std::make_unique<NavEnvAdapter>(std::make_unique<sim::NavEnv>(c.env, test::coarse_long_traj_mid().spec, test::coarse_long_traj_mid().cloud));
 }
 
 std::vector<torch::Tensor> all_params(ShacTrainer& t) {

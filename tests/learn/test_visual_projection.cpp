@@ -2,8 +2,6 @@
 // with the default (false) the whole visual pathway stays the frozen random one of the authors' code.
 #include "tests/sim/torch_catch.h"
 
-#include <cstdlib>
-#include <filesystem>
 #include <memory>
 
 #include <torch/torch.h>
@@ -12,13 +10,14 @@
 #include "learn/train_config.h"
 #include "learn/train_env.h"
 #include "sim/nav_env.h"
+#include "tests/sim/nav_test_scene.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
 
 namespace {
 
-// 4 drones on long_traj_mid, horizon 8, small networks: a few seconds per epoch on one core.
+// 4 drones in the tests' coarse long_traj_mid, horizon 8, small networks: a few seconds per epoch on one core.
 TrainConfig tiny_nav_config(bool train_projection) {
   TrainConfig c = TrainConfig::parse(R"(
 seed: 3
@@ -28,11 +27,9 @@ actor: {units: [64, 64], lr: 1.0e-3}
 critic: {units: [64, 64], lr: 1.0e-3, iterations: 1, num_batch: 1}
 cenet: {encoder_units: [32], decoder_units: [32]}
 visual: {backbone: small_cnn}
-env: {scene: long_traj_mid, num_envs: 4, episode_length: 40, num_threads: 1}
+env: {num_envs: 4, episode_length: 40, num_threads: 1}
 )", "tiny_nav.yaml");
   c.train_projection = train_projection;
-  if (!std::getenv("GRADNAV_SCENE_DIR"))
-    c.env.scene_cache_dir = (std::filesystem::temp_directory_path() / "gradnav_test_scenes").string();
   return c;
 }
 
@@ -48,7 +45,8 @@ Snapshot snapshot(const Policy& p) {
 TEST_CASE("visual.train_projection: the projection learns with the actor, the backbone stays frozen", "[learn]") {
   for (const bool train : {true, false}) {
     const TrainConfig cfg = tiny_nav_config(train);
-    NavEnvAdapter env(std::make_unique<sim::NavEnv>(cfg.env));
+    const SynthScene& scene = test::coarse_long_traj_mid();
+    NavEnvAdapter env(std::make_unique<sim::NavEnv>(cfg.env, scene.spec, scene.cloud));
     ShacTrainer trainer(cfg, env);
     const Snapshot before = snapshot(trainer.policy());
     for (int e = 0; e < 2; ++e) {

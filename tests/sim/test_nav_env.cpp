@@ -12,6 +12,7 @@
 #include "render/conventions.h"
 #include "render/error.h"
 #include "render/scene_synth.h"
+#include "tests/sim/nav_test_scene.h"
 #include "sim/nav_env.h"
 #include "sim/tracking_controller.h"
 
@@ -20,17 +21,6 @@ using namespace gradnav::sim;
 using Eigen::Vector3d;
 
 namespace {
-
-// One small synthesized scene shared by the tests (a coarse long_traj_mid: fast to render).
-const SynthScene& test_scene() {
-  static const SynthScene scene = [] {
-    SynthOptions o;
-    o.seed = 1;
-    o.target_gaussians = 12000;
-    return synthesize_scene("long_traj_mid", o);
-  }();
-  return scene;
-}
 
 NavEnvConfig small_config(int n) {
   NavEnvConfig c;
@@ -43,7 +33,7 @@ NavEnvConfig small_config(int n) {
 }
 
 std::unique_ptr<NavEnv> make_env(const NavEnvConfig& c) {
-  return std::make_unique<NavEnv>(c, test_scene().spec, test_scene().cloud);
+  return std::make_unique<NavEnv>(c, test::coarse_long_traj_mid().spec, test::coarse_long_traj_mid().cloud);
 }
 
 // Every env hovering still: zero rates, its own hover thrust.
