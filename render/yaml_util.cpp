@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <sstream>
 
 #include "render/error.h"
@@ -46,12 +47,17 @@ Reader Reader::child(const std::string& key) const {
 
 void Reader::check_keys(std::initializer_list<const char*> allowed) const {
   if (!node.IsMap()) fail("expected a mapping");
+  std::set<std::string> seen;
   for (const auto& kv : node) {
     // A list or mapping as a key ("{[1, 2]: 3}", "? [a]") has no name to check; as<std::string> would throw
     // yaml-cpp's own exception instead of a gradnav::Error.
     if (!kv.first.IsScalar())
       fail(std::string("expected key names, got ") + (kv.first.IsNull() ? "an empty key" : "a list or mapping as a key"));
     const std::string k = kv.first.Scalar();
+    // yaml-cpp keeps both entries of a repeated key and lookups see only the first, so the second would be
+    // ignored without a word.
+    if (!seen.insert(k).second)
+      throw Error(file + ": duplicate key '" + (path.empty() ? k : path + "." + k) + "' (only one is allowed)");
     bool ok = false;
     for (const char* a : allowed) ok = ok || k == a;
     if (!ok) {

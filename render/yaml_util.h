@@ -24,7 +24,7 @@ struct Reader {
   Reader child(const std::string& key) const;  // required child
   bool has(const std::string& key) const;
   [[noreturn]] void fail(const std::string& message) const;
-  // Throws if the mapping has a key not in `allowed`.
+  // Throws if the mapping has a key not in `allowed`, or a key twice.
   void check_keys(std::initializer_list<const char*> allowed) const;
 
   double as_double() const;

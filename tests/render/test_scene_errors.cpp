@@ -92,6 +92,10 @@ TEST_CASE("every invalid scene value gives one line naming the file and the key"
       {"unknown nested key", scene_with("transform", "{scal: 2}"), {"unknown key 'transform.scal'", "allowed: scale"}},
       {"unknown camera key", scene_with("camera", "{width: 64, height: 36, fov: 90}"), {"unknown key 'camera.fov'"}},
       {"unknown gate key", scene_with("gate", "{center: [0, 0, 1], size: 1}"), {"unknown key 'gate.size'"}},
+      // a repeated key: yaml-cpp would use the first and drop the second without a word
+      {"repeated top-level key", scene_with("name", "small\nname: other"), {"duplicate key 'name'"}},
+      {"repeated nested key", scene_with("bounds", "{min: [0, 0, 0], max: [1, 1, 2], min: [-1, -1, 0]}"),
+       {"duplicate key 'bounds.min'"}},
       // missing required keys
       {"missing splat", scene_with("splat", ""), {"missing required key 'splat'"}},
       {"missing bounds", scene_with("bounds", ""), {"missing required key 'bounds'"}},
