@@ -257,6 +257,8 @@ struct Part {
 
 struct Prop {
   std::vector<Part> parts;
+  // Least distance (m) from the route to any of the prop's Gaussians' 3-sigma extents; 0 = no requirement.
+  double route_clearance = 0.0;
   Eigen::AlignedBox3d aabb() const {
     Eigen::AlignedBox3d b;
     for (const auto& p : parts) b.extend(p.aabb());
@@ -598,6 +600,27 @@ double route_box_distance(const std::vector<Vector3d>& route, const Eigen::Align
   return d;
 }
 
+// Whether every Gaussian from index `first` on keeps its 3-sigma extent `clearance` away from the route.
+bool gaussians_clear(const GaussianCloud& c, std::size_t first, const std::vector<Vector3d>& route, double clearance) {
+  if (clearance <= 0) return true;
+  for (std::size_t i = first; i < c.size(); ++i) {
+    const Vector3d m = c.means[i].cast<double>();
+    const double reach = 3.0 * double(c.scale(i).maxCoeff());
+    if (route_box_distance(route, Eigen::AlignedBox3d(m, m)) - reach < clearance) return false;
+  }
+  return true;
+}
+
+// Drops the Gaussians from index `first` on.
+void truncate(GaussianCloud* c, std::size_t first) {
+  c->means.resize(first);
+  c->log_scales.resize(first);
+  c->rotations.resize(first);
+  c->opacity_logits.resize(first);
+  c->normals.resize(std::min(c->normals.size(), first));
+  c->sh.resize(first * std::size_t(c->num_sh_coeffs()) * 3);
+}
+
 double box_box_gap(const Eigen::AlignedBox3d& a, const Eigen::AlignedBox3d& b) {
   const Vector3d gap = (a.min() - b.max()).cwiseMax(b.min() - a.max()).cwiseMax(0.0);
   return gap.norm();
@@ -857,6 +880,11 @@ void emit_room(Builder& B, const RoomTexture& tex, double sp) {
   });
 }
 
+// Margin for the props' Gaussian extents beyond their geometric surfaces (~2.1 spacings at the edges). It covers
+// the canonical layouts (seed 1) at the default size; where a coarser spacing reaches farther, emit_props_clear
+// drops the prop.
+constexpr double kExtentMargin = 0.15;
+
 // Places props by rejection sampling: inside the room, clear of the route by `min_clear` (and, when
 // max_clear > 0, no farther than it), of the gate by 0.4 m and of each other by 0.15 m.
 void place_props(Rng& rng, int count, double x0, double x1, double min_clear, double max_clear,
@@ -875,13 +903,11 @@ void place_props(Rng& rng, int count, double x0, double x1, double min_clear, do
     for (const auto& k : keep_out) ok = ok && box_box_gap(box, k) >= 0.4;
     for (const auto& q : *props) ok = ok && box_box_gap(box, q.aabb()) >= 0.15;
     if (!ok) continue;
+    prop.route_clearance = min_clear - kExtentMargin;
     props->push_back(std::move(prop));
     ++placed;
   }
 }
-
-// Margin for the props' Gaussian extents beyond their geometric surfaces (~2.1 spacings at the edges).
-constexpr double kExtentMargin = 0.15;
 
 }  // namespace
 
@@ -927,7 +953,8 @@ SynthScene synthesize_scene(const std::string& name, const SynthOptions& options
   spec.seed = options.seed;
 
   // Layout (independent of the Gaussian count).
-  std::vector<Vector3d> route = spec.route_W();
+  const std::vector<Vector3d> spec_route = spec.route_W();  // start, waypoints, goal: what the clearance promises
+  std::vector<Vector3d> route = spec_route;
   route.insert(route.end(), ns.extra_route.begin(), ns.extra_route.end());
   const Prop gate_prop = make_gate(gate);
   const std::vector<Eigen::AlignedBox3d> keep_out{gate_prop.aabb()};
@@ -958,7 +985,13 @@ SynthScene synthesize_scene(const std::string& name, const SynthOptions& options
     B.set_footprint(0.6, 0.3);
     emit_prop(B, gate_prop, sp_gate, seed + 3);
     B.set_footprint(0.8, 0.4);
-    for (std::size_t i = 0; i < props.size(); ++i) emit_prop(B, props[i], sp / 1.5, seed + 100 + i);
+    for (std::size_t i = 0; i < props.size(); ++i) {
+      const std::size_t first = cloud ? cloud->size() : 0;
+      emit_prop(B, props[i], sp / 1.5, seed + 100 + i);
+      // The clearance promised to the route holds for the Gaussians themselves, whatever the spacing: a prop
+      // whose 3-sigma extent reaches closer is dropped (other seeds' layouts at the default size, coarse sizes).
+      if (cloud && !gaussians_clear(*cloud, first, spec_route, props[i].route_clearance)) truncate(cloud, first);
+    }
     return B.count();
   };
   // Size the surface spacing to the target: counts scale ~ 1 / spacing^2.

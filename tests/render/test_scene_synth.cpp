@@ -123,15 +123,20 @@ TEST_CASE("every route point is at least 0.5 m from every Gaussian's 3-sigma ell
 }
 
 TEST_CASE("props keep clear of the straight route segments", "[scene_synth]") {
+  // The canonical layouts (seed 1) and other seeds' layouts: the clearance is a property of the placement, not
+  // of one lucky draw.
+  for (int seed = 1; seed <= 20; ++seed)
   for (const auto& name : named_scene_names()) {
-    const SynthScene s = synthesize_scene(name);
+    SynthOptions o;
+    o.seed = seed;
+    const SynthScene s = synthesize_scene(name, o);
     const auto route = s.spec.route_W();
     const bool long_course = name.rfind("long_traj", 0) == 0;
     const double required = long_course ? 0.5 : 0.6;
     const Vector3d g = s.spec.gate->center_W;
     const double gate_reach = s.spec.gate->opening / 2 + s.spec.gate->frame_width + 0.05;
     double closest = 1e9;
-    std::size_t props = 0;
+    std::size_t props = 0, worst = 0;
     for (std::size_t i = 0; i < s.cloud.size(); ++i) {
       const Vector3d m = s.cloud.means[i].cast<double>();
       // Skip the room shell and the gate: props are what remains.
@@ -140,13 +145,14 @@ TEST_CASE("props keep clear of the straight route segments", "[scene_synth]") {
       ++props;
       double d = 1e9;
       for (std::size_t k = 0; k + 1 < route.size(); ++k) d = std::min(d, segment_distance(route[k], route[k + 1], m));
-      closest = std::min(closest, d - 3.0 * double(s.cloud.scale(i).maxCoeff()));
+      const double c = d - 3.0 * double(s.cloud.scale(i).maxCoeff());
+      if (c < closest) closest = c, worst = i;
     }
-    INFO(name << ": " << props << " prop Gaussians, closest " << closest << " m");
+    INFO(name << " seed " << seed << ": " << props << " prop Gaussians, closest " << closest << " m at Gaussian " << worst << " (" << s.cloud.means[worst].transpose() << ")");
     CHECK(props > 1000);
     CHECK(closest >= required);
     // The long courses' obstacles are near the route on purpose: the route weaves past them.
-    if (long_course) CHECK(closest < 0.8);
+    if (long_course) CHECK(closest < (seed == 1 ? 0.8 : 1.0));
   }
 }
 
