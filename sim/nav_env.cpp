@@ -604,12 +604,14 @@ StepResult NavEnv::step(const at::Tensor& action_in) {
       c[9 + a] = float(ref.v_W[a]);
     }
     // Waypoints: success needs each reached within the radius, in order; the reward's "next" also moves on
-    // once the drone is past the waypoint's plane.
+    // once the drone is past the waypoint's plane (rewards.waypoint_advance: passed, the paper's rule).
     if (finite) {
       while (wp_reached_[i] < int(W) && (p - waypoints_[wp_reached_[i]]).norm() <= cfg_.success.waypoint_radius)
         ++wp_reached_[i];
       wp_next_[i] = std::max(wp_next_[i], wp_reached_[i]);
-      while (wp_next_[i] < int(W) && (p - waypoints_[wp_next_[i]]).dot(leg_dirs_[wp_next_[i]]) > 0.0) ++wp_next_[i];
+      while (cfg_.rewards.waypoint_advance_on_pass && wp_next_[i] < int(W) &&
+             (p - waypoints_[wp_next_[i]]).dot(leg_dirs_[wp_next_[i]]) > 0.0)
+        ++wp_next_[i];
       min_clearance_[i] = std::min(min_clearance_[i], double(clearance_[i]));
     }
     ++episode_step_[i];

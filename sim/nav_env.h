@@ -18,7 +18,8 @@
 //                 yaw), (h - h_target)^2, action |omega_d|^2 + (c - c_hover)^2, action rate |u_t - u_{t-1}|^2,
 //                 smoothness |u_t - 2u_{t-1} + u_{t-2}|^2, yaw alignment <v_xy/|v_xy|, heading_xy>,
 //                 waypoint exp(-|p - w_next|) (w_next: per-env next waypoint, in order; it advances when reached
-//                 within success.waypoint_radius or passed, i.e. beyond the plane through it normal to the leg),
+//                 within success.waypoint_radius or, with rewards.waypoint_advance: passed, passed, i.e. beyond the
+//                 plane through it normal to the leg),
 //                 obstacle min(d_obst, 0.5 m) (d_obst: nearest obstacle point in the 120 deg cone around x_B;
 //                 0.5 m when none is that close), out of map x_ob^2 + y_ob^2 (distances outside the scene's
 //                 x/y bounds), ref tracking |v/|v| - v_des/|v_des|| with v_des = v_ref + k (p_ref - p) at the

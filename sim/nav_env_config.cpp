@@ -94,7 +94,7 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
     const yaml::Reader r = root.child("rewards");
     r.check_keys({"survival", "linear_velocity", "pose", "height", "action", "action_rate", "smoothness",
                   "yaw_alignment", "waypoint", "obstacle", "out_of_map", "ref_tracking", "obstacle_threshold",
-                  "fov_deg", "target_height", "velocity_eps"});
+                  "fov_deg", "target_height", "velocity_eps", "waypoint_advance"});
     RewardConfig& w = c.rewards;
     for (auto [key, v] : {std::pair{"survival", &w.survival}, {"linear_velocity", &w.linear_velocity},
                           {"pose", &w.pose}, {"height", &w.height}, {"action", &w.action},
@@ -109,6 +109,12 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
       w.target_height = r.child("target_height").as_double_in(-1e3, 1e3);
     }
     read(r, "velocity_eps", &w.velocity_eps, 1e-4, 10.0);
+    if (r.has("waypoint_advance")) {
+      const std::string a = r.child("waypoint_advance").as_string();
+      if (a != "passed" && a != "reached")
+        r.child("waypoint_advance").fail("expected passed or reached, got '" + a + "'");
+      w.waypoint_advance_on_pass = a == "passed";
+    }
   }
   if (root.has("termination")) {
     const yaml::Reader r = root.child("termination");

@@ -29,6 +29,9 @@
 //     fov_deg: 120                 # full cone angle of the FOV obstacle distance, around x_B
 //     target_height: null          # m; default: the scene's start height
 //     velocity_eps: 0.1            # m/s, smoothing of v / |v| (so its gradient stays bounded at rest)
+//     waypoint_advance: passed     # when the waypoint reward's w_next moves on: passed (paper eq. 3: reached, or
+//                                  # past the plane through it normal to the leg) | reached (only within
+//                                  # success.waypoint_radius, so a drone that cuts a waypoint is still pulled to it)
 //   termination:
 //     ceiling: 3.0  floor: 0.0  max_speed: 20.0  out_of_map: 3.0  drone_radius: 0.1  collision: true
 //   success:
@@ -65,6 +68,7 @@ struct RewardConfig {
   bool has_target_height = false;
   double target_height = 0.0;
   double velocity_eps = 0.1;
+  bool waypoint_advance_on_pass = true;  // waypoint_advance: passed (true) | reached (false)
 };
 
 struct TerminationConfig {

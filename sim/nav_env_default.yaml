@@ -66,6 +66,7 @@ rewards:                      # the paper's reward table
   fov_deg: 120.0
   target_height: null         # null = the scene's start height
   velocity_eps: 0.1           # m/s
+  waypoint_advance: passed    # passed (paper) | reached
 termination:
   ceiling: 3.0
   floor: 0.0

@@ -223,6 +223,31 @@ TEST_CASE("the next waypoint is tracked per env, in order", "[sim][env]") {
   CHECK(env->waypoints_reached()[0] == 2);
 }
 
+TEST_CASE("waypoint_advance: a cut waypoint stays the rewarded one only under 'reached'", "[sim][env]") {
+  // Env 0 flies past the first waypoint 0.6 m to the side, beyond its plane: not reached.
+  auto past_first = [](NavEnv& env) {
+    const auto& wps = env.waypoints();
+    const Vector3d leg = (wps[1] - wps[0]).normalized();
+    const Vector3d side = leg.cross(Vector3d::UnitZ()).normalized();
+    env.set_state(placed(env, 0, wps[0] + 0.1 * leg + 0.6 * side));
+    env.step(hover_action(env));
+    return env.step(hover_action(env));
+  };
+  for (const bool on_pass : {true, false}) {
+    INFO("waypoint_advance: " << (on_pass ? "passed" : "reached"));
+    NavEnvConfig c = small_config(2);
+    c.render.enabled = false;
+    c.rewards.waypoint_advance_on_pass = on_pass;
+    auto env = make_env(c);
+    const StepResult r = past_first(*env);
+    CHECK(env->waypoints_reached()[0] == 0);
+    const Vector3d p = row3(env->state().p_W, 0);
+    const Vector3d w = env->waypoints()[on_pass ? 1 : 0];  // the rewarded waypoint
+    CHECK(r.reward_terms[0][term_index("waypoint")].item<double>() ==
+          Approx(c.rewards.waypoint * std::exp(-(w - p).norm())).epsilon(0.02));
+  }
+}
+
 TEST_CASE("the FOV obstacle distance is the nearest obstacle point in the 120 deg cone ahead", "[sim][env]") {
   NavEnvConfig c = small_config(2);
   c.render.enabled = false;
@@ -676,6 +701,7 @@ TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim]
   CHECK(r.fov_deg == s.fov_deg);
   CHECK(r.has_target_height == s.has_target_height);
   CHECK(r.velocity_eps == s.velocity_eps);
+  CHECK(r.waypoint_advance_on_pass == s.waypoint_advance_on_pass);
   CHECK(f.termination.ceiling == d.termination.ceiling);
   CHECK(f.termination.floor == d.termination.floor);
   CHECK(f.termination.max_speed == d.termination.max_speed);
