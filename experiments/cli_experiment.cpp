@@ -205,7 +205,7 @@ void register_algorithms(CLI::App& parent) {
   CLI::App* cmd = parent.add_subcommand(
       "algorithms", "GRaD-Nav vs BPTT vs PPO under one sample budget (paper Sec. IV-A): curves and a table");
   cmd->add_option("--budget", a->budget,
-                  "small (nav on --scene, CPU default config, 1.5e5 steps each, ~25 min; --task hover: 2e5, ~11 min) | "
+                  "small (nav on --scene, CPU default config, 1.5e5 steps each, 47 min measured at load ~5; --task hover: 2e5, ~11 min) | "
                   "paper (nav, paper configs, 1e7 steps)")
       ->check(CLI::IsMember({"small", "paper"}));
   cmd->add_option("--scene", a->scene, "Navigation scene (task nav)");

@@ -93,7 +93,7 @@ void register_ablation(CLI::App& parent) {
   CLI::App* cmd = parent.add_subcommand(
       "ablation", "The paper's ablation table: 5 variants x 2 scenes, training reward, eval reward, success k/10");
   add_experiment_options(cmd, a->common,
-                         "tiny (CI smoke test, ~1 min) | small (default.yaml, 50 epochs each, ~25 min) | paper "
+                         "tiny (CI smoke test, ~1 min) | small (default.yaml, 50 epochs each, 64 min measured at load ~5) | paper "
                          "(paper.yaml, 600 epochs each)");
   cmd->add_option("--scenes", a->scenes, "Comma-separated scenes (default long_traj_mid,long_traj_right)");
   cmd->add_option("--only", a->only, "Comma-separated subset of no_visual,depth,no_velocity,no_cenet,proposed");
