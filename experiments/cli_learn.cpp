@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "experiments/cli_learn_util.h"
@@ -20,6 +21,27 @@ namespace {
 namespace fs = std::filesystem;
 using learn::ShacTrainer;
 using learn::TrainConfig;
+
+// The config text (stored in the run folder and the checkpoints) with max_epochs = n: the top-level
+// `max_epochs:` line is replaced, or one appended (an appended second key would be refused when the text is read
+// back, and yaml-cpp alone would read the first); checked by parsing the result.
+std::string with_max_epochs(const std::string& text, int n, const std::string& file) {
+  std::istringstream in(text);
+  std::string line, out;
+  bool replaced = false;
+  const std::string set = "max_epochs: " + std::to_string(n) + "  # --epochs";
+  while (std::getline(in, line)) {
+    if (line.rfind("max_epochs:", 0) == 0 || line.rfind("max_epochs ", 0) == 0) {
+      line = set;
+      replaced = true;
+    }
+    out += line + "\n";
+  }
+  if (!replaced) out += set + "\n";
+  if (TrainConfig::parse(out, file).max_epochs != n)
+    throw Error(file + ": --epochs: cannot set max_epochs in this file (give it a top-level `max_epochs:` line)");
+  return out;
+}
 
 void register_train(CLI::App& app) {
   struct Args {
@@ -39,7 +61,7 @@ void register_train(CLI::App& app) {
     TrainConfig cfg = TrainConfig::load(a->config);
     if (a->epochs > 0) {
       cfg.max_epochs = a->epochs;
-      text += "\nmax_epochs: " + std::to_string(a->epochs) + "  # --epochs\n";
+      text = with_max_epochs(text, a->epochs, a->config);
     }
     const std::string out = a->out.empty() ? "results/train/" + fs::path(a->config).stem().string() : a->out;
     TrainOptions opt;
