@@ -3,11 +3,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <sstream>
 #include <string>
 
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
+#include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "learn/hover_env.h"
 #include "learn/shac.h"
@@ -21,27 +21,6 @@ namespace {
 namespace fs = std::filesystem;
 using learn::ShacTrainer;
 using learn::TrainConfig;
-
-// The config text (stored in the run folder and the checkpoints) with max_epochs = n: the top-level
-// `max_epochs:` line is replaced, or one appended (an appended second key would be refused when the text is read
-// back, and yaml-cpp alone would read the first); checked by parsing the result.
-std::string with_max_epochs(const std::string& text, int n, const std::string& file) {
-  std::istringstream in(text);
-  std::string line, out;
-  bool replaced = false;
-  const std::string set = "max_epochs: " + std::to_string(n) + "  # --epochs";
-  while (std::getline(in, line)) {
-    if (line.rfind("max_epochs:", 0) == 0 || line.rfind("max_epochs ", 0) == 0) {
-      line = set;
-      replaced = true;
-    }
-    out += line + "\n";
-  }
-  if (!replaced) out += set + "\n";
-  if (TrainConfig::parse(out, file).max_epochs != n)
-    throw Error(file + ": --epochs: cannot set max_epochs in this file (give it a top-level `max_epochs:` line)");
-  return out;
-}
 
 void register_train(CLI::App& app) {
   struct Args {
@@ -59,9 +38,11 @@ void register_train(CLI::App& app) {
   cmd->callback([a] {
     std::string text = read_text(a->config);
     TrainConfig cfg = TrainConfig::load(a->config);
-    if (a->epochs > 0) {
-      cfg.max_epochs = a->epochs;
-      text = with_max_epochs(text, a->epochs, a->config);
+    if (a->epochs > 0) {  // the stored text must say the override too (one max_epochs key, merged as overrides are)
+      const RunConfig rc =
+          compose_config(a->config, {"{max_epochs: " + std::to_string(a->epochs) + "}"}, "gradnav train --epochs");
+      text = rc.text;
+      cfg = rc.cfg;
     }
     const std::string out = a->out.empty() ? "results/train/" + fs::path(a->config).stem().string() : a->out;
     TrainOptions opt;
