@@ -73,7 +73,7 @@ void register_curriculum(CLI::App& parent) {
   CLI::App* cmd = parent.add_subcommand(
       "curriculum", "Curriculum over gate_left/mid/right (paper Sec. III-C.5), evaluated on each gate and a held-out one");
   add_experiment_options(cmd, a->common,
-                         "tiny (CI smoke test) | small (default.yaml, 5 rounds x 12 epochs per scene, ~26 min) | "
+                         "tiny (CI smoke test) | small (default.yaml, 5 rounds x 12 epochs per scene, 49 min measured at load ~5) | "
                          "paper (paper.yaml, 5 rounds x 100 epochs)");
   cmd->add_option("--only", a->only, "Comma-separated subset of proposed,no_cenet,depth");
   cmd->add_option("--rounds", a->rounds, "Rounds through the three scenes (overrides the budget's)");

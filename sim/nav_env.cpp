@@ -645,7 +645,10 @@ StepResult NavEnv::step(const at::Tensor& action_in) {
   terms.push_back(rc.linear_velocity * (v * v).sum(1));
   const at::Tensor q0 = q0_.expand_as(q);
   terms.push_back(rc.pose * at::minimum(smooth_norm(q - q0), smooth_norm(q + q0)));
-  terms.push_back(rc.height * (p.select(1, 2) - target_height_).pow(2));
+  if (rc.target_height_from_reference)
+    terms.push_back(rc.height * (p.select(1, 2) - p_ref.select(1, 2)).pow(2));
+  else
+    terms.push_back(rc.height * (p.select(1, 2) - target_height_).pow(2));
   const at::Tensor thrust_dev = u.narrow(1, 3, 1) - params_.hover_thrust();
   terms.push_back(rc.action * ((u.narrow(1, 0, 3) * u.narrow(1, 0, 3)).sum(1) + thrust_dev.squeeze(1).pow(2)));
   const at::Tensor du = u - u_prev, ddu = u - 2.0 * u_prev + u_prev2;

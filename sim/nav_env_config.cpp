@@ -105,8 +105,16 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
     read(r, "obstacle_threshold", &w.obstacle_threshold, 0.01, 100.0);
     read(r, "fov_deg", &w.fov_deg, 1.0, 359.0);
     if (r.has("target_height")) {
-      w.has_target_height = true;
-      w.target_height = r.child("target_height").as_double_in(-1e3, 1e3);
+      const yaml::Reader t = r.child("target_height");
+      if (t.node.IsScalar() && t.node.Scalar() == "reference") {
+        w.target_height_from_reference = true;
+      } else {
+        double parsed = 0.0;
+        if (!t.node.IsScalar() || !YAML::convert<double>::decode(t.node, parsed))
+          t.fail("expected a height in m, null or reference");
+        w.has_target_height = true;
+        w.target_height = t.as_double_in(-1e3, 1e3);
+      }
     }
     read(r, "velocity_eps", &w.velocity_eps, 1e-4, 10.0);
     if (r.has("waypoint_advance")) {

@@ -27,7 +27,9 @@
 //     ref_tracking: -2.0           # the paper's reward table (weights)
 //     obstacle_threshold: 0.5      # m, d_th: the obstacle term is min(d_obst, d_th)
 //     fov_deg: 120                 # full cone angle of the FOV obstacle distance, around x_B
-//     target_height: null          # m; default: the scene's start height
+//     target_height: null          # m | reference; default (null): the scene's start height; reference: the
+//                                  # height of the nearest reference-trajectory sample, so that waypoints far
+//                                  # above or below the start (long_traj_* wp3 at 0.9 / 0.7 m) are not fought
 //     velocity_eps: 0.1            # m/s, smoothing of v / |v| (so its gradient stays bounded at rest)
 //     waypoint_advance: passed     # when the waypoint reward's w_next moves on: passed (paper eq. 3: reached, or
 //                                  # past the plane through it normal to the leg) | reached (only within
@@ -67,6 +69,7 @@ struct RewardConfig {
   double fov_deg = 120.0;
   bool has_target_height = false;
   double target_height = 0.0;
+  bool target_height_from_reference = false;  // target_height: reference
   double velocity_eps = 0.1;
   bool waypoint_advance_on_pass = true;  // waypoint_advance: passed (true) | reached (false)
 };

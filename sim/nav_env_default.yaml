@@ -64,7 +64,7 @@ rewards:                      # the paper's reward table
   ref_tracking: -2.0
   obstacle_threshold: 0.5     # m
   fov_deg: 120.0
-  target_height: null         # null = the scene's start height
+  target_height: null         # null = the scene's start height | a height in m | reference (the nearest reference sample's)
   velocity_eps: 0.1           # m/s
   waypoint_advance: passed    # passed (paper) | reached
 termination:

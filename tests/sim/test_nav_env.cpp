@@ -248,6 +248,39 @@ TEST_CASE("waypoint_advance: a cut waypoint stays the rewarded one only under 'r
   }
 }
 
+TEST_CASE("target_height: reference measures the height term from the nearest reference sample", "[sim][env]") {
+  // Hovering on the reference sample nearest the third waypoint (0.35 m below the start height): the default
+  // target (the start height) penalizes it, the reference's own height there does not.
+  for (const bool from_reference : {false, true}) {
+    INFO("target_height: " << (from_reference ? "reference" : "null"));
+    NavEnvConfig c = small_config(2);
+    c.render.enabled = false;
+    c.rewards.target_height_from_reference = from_reference;
+    auto env = make_env(c);
+    // Teleported drones keep their reference-tracking window, so walk it there sample by sample.
+    const auto& samples = env->reference().samples;
+    std::size_t k = 0;
+    for (std::size_t j = 0; j < samples.size(); ++j)
+      if ((samples[j].p_W - env->waypoints()[2]).norm() < (samples[k].p_W - env->waypoints()[2]).norm()) k = j;
+    StepResult r;
+    for (std::size_t j = 0; j <= k; j += 20) {
+      env->set_state(placed(*env, 0, samples[j].p_W));
+      r = env->step(hover_action(*env));
+    }
+    env->set_state(placed(*env, 0, samples[k].p_W));
+    r = env->step(hover_action(*env));
+    const Vector3d p = row3(env->state().p_W, 0);
+    REQUIRE(std::abs(samples[k].p_W.z() - env->scene().start_W.z()) > 0.25);
+    const double z_target =
+        from_reference ? samples[env->reference_index()[0]].p_W.z() : env->scene().start_W.z();
+    if (from_reference) CHECK((samples[env->reference_index()[0]].p_W - p).norm() < 0.05);
+    const double expected = c.rewards.height * std::pow(p.z() - z_target, 2);
+    CHECK(r.reward_terms[0][term_index("height")].item<double>() == Approx(expected).margin(2e-3));
+    if (from_reference) CHECK(std::abs(expected) < 0.01);
+    else CHECK(expected < -0.1);
+  }
+}
+
 TEST_CASE("the FOV obstacle distance is the nearest obstacle point in the 120 deg cone ahead", "[sim][env]") {
   NavEnvConfig c = small_config(2);
   c.render.enabled = false;
@@ -609,6 +642,15 @@ TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env]
   CHECK(c.rewards.survival == 8.0);
   CHECK(c.rewards.fov_deg == 90.0);
   CHECK(c.termination.drone_radius == 0.12);
+  CHECK(!c.rewards.target_height_from_reference);
+  {
+    std::ofstream f(path);
+    f << "rewards: {target_height: reference, waypoint_advance: reached}\n";
+  }
+  const NavEnvConfig h = NavEnvConfig::load(path);
+  CHECK(h.rewards.target_height_from_reference);
+  CHECK(!h.rewards.has_target_height);
+  CHECK(!h.rewards.waypoint_advance_on_pass);
 
   auto fails_with = [&](const std::string& yaml, const std::string& needle) {
     {
@@ -631,6 +673,8 @@ TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env]
   fails_with("domain_randomization: {mass: [1.5, 1.0]}\n", "domain_randomization.mass");
   fails_with("dynamics: {thrust_range: [0, 0.3]}\n", "cannot lift");
   fails_with("reference: {source: csv}\n", "csv");
+  fails_with("rewards: {target_height: refrence}\n", "null or reference");
+  fails_with("rewards: {waypoint_advance: always}\n", "passed or reached");
   fs::remove_all(dir);
 }
 
@@ -700,6 +744,7 @@ TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim]
   CHECK(r.obstacle_threshold == s.obstacle_threshold);
   CHECK(r.fov_deg == s.fov_deg);
   CHECK(r.has_target_height == s.has_target_height);
+  CHECK(r.target_height_from_reference == s.target_height_from_reference);
   CHECK(r.velocity_eps == s.velocity_eps);
   CHECK(r.waypoint_advance_on_pass == s.waypoint_advance_on_pass);
   CHECK(f.termination.ceiling == d.termination.ceiling);
