@@ -1,10 +1,13 @@
 # GRaD-Nav, CPU-sized default (2 cores, ~30 min): the paper's algorithm and networks (SHAC, horizon 32, actor and
 # critic 512-256-128, CENet beta-VAE, z in R^16, e in R^24) with fewer envs and epochs and the small CNN backbone
 # (frozen random, as the authors' visual pathway). paper.yaml has the paper's full table. learn/train_config.h
-# documents every key.
+# documents every key. Changed from the paper's rewards (README "Training"): waypoint weight 6 (paper 2),
+# reference position gain 2, the rewarded waypoint moves on only once reached, and the height term follows the
+# reference trajectory's height; 6/10 on long_traj_mid at 400 epochs (18 min, 2 cores) against 0/10 with the
+# paper's rewards.
 seed: 1
 num_threads: 1               # LibTorch intra-op threads; 2 was 10x slower on the shared 2-core machine (small ops)
-max_epochs: 200
+max_epochs: 400
 horizon: 32
 gamma: 0.99
 lambda: 0.95
@@ -33,3 +36,5 @@ env:
   episode_length: 600
   seed: 1
   num_threads: 2
+  reference: {position_gain: 2.0}
+  rewards: {waypoint: 6.0, waypoint_advance: reached, target_height: reference}
