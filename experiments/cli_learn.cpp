@@ -51,6 +51,10 @@ void register_train(CLI::App& app) {
     const TrainSummary s = train_run(cfg, text, out, opt);
     std::printf("trained %d epochs in %s; best mean return %.1f; checkpoints in %s/checkpoints, metrics %s\n",
                 s.epochs_run, fmt_duration(s.seconds).c_str(), s.best_mean_return, out.c_str(), s.metrics_csv.c_str());
+    if (!s.best_val_checkpoint.empty())
+      std::printf("validation (%d drones, seed %llu; %s): best %d/%d at epoch %d -> %s\n", cfg.validation_num_envs,
+                  (unsigned long long)cfg.validation_seed, fmt_duration(s.validation_seconds).c_str(),
+                  s.best_val_successes, s.best_val_drones, s.best_val_epoch, s.best_val_checkpoint.c_str());
   });
 }
 

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -69,6 +70,35 @@ void truncate_csv(const std::string& path, int epoch) {
   write_text_atomic(path, out);
 }
 
+// validation.csv: one row per validation (epoch, successes, drones, mean and std return). On a resumed run the
+// rows after the resume epoch are dropped, and the best of the rest is what best_val.pt holds.
+constexpr const char* kValidationCsvHeader = "epoch,successes,drones,reward_mean,reward_std";
+
+struct ValidationBest {
+  int epoch = -1, k = -1, n = 0;
+  double reward = -std::numeric_limits<double>::infinity();
+  bool beaten_by(int k2, double reward2) const { return k2 > k || (k2 == k && reward2 > reward); }
+};
+
+ValidationBest resume_validation_csv(const std::string& path, int epoch) {
+  ValidationBest best;
+  std::ifstream f(path);
+  std::string out = std::string(kValidationCsvHeader) + "\n", line;
+  if (f) {
+    std::getline(f, line);  // header
+    while (std::getline(f, line)) {
+      int e = 0, k = 0, n = 0;
+      double mean = 0, sd = 0;
+      if (std::sscanf(line.c_str(), "%d,%d,%d,%lf,%lf", &e, &k, &n, &mean, &sd) != 5 || e > epoch) continue;
+      out += line + "\n";
+      if (best.beaten_by(k, mean)) best = {e, k, n, mean};
+    }
+  }
+  f.close();
+  write_text_atomic(path, out);
+  return best;
+}
+
 }  // namespace
 
 TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& out, const TrainOptions& opt) {
@@ -85,6 +115,20 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
   if (best > -1e300) sum.best_mean_return = best;
   sum.final_mean_return = std::numeric_limits<double>::quiet_NaN();
   const std::string label = opt.label.empty() ? "" : opt.label + " ";
+  // Validation (TrainConfig validation.*): its own env, built on first use.
+  const bool validate = cfg.validation_interval > 0 && cfg.task == "nav" && until > first;
+  std::unique_ptr<sim::NavEnv> val_env;
+  ValidationBest val_best;
+  const std::string val_csv = out + "/validation.csv";
+  if (validate) {
+    val_best = resume_validation_csv(val_csv, first);
+    if (val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
+      sum.best_val_checkpoint = ckpt + "/best_val.pt";
+      sum.best_val_epoch = val_best.epoch;
+      sum.best_val_successes = val_best.k;
+      sum.best_val_drones = val_best.n;
+    }
+  }
   while (trainer.epoch() < until) {
     const EpochStats st = trainer.train_epoch();
     metrics << metrics_csv_row(st) << "\n";
@@ -114,6 +158,29 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
       if (cfg.save_interval > 0 && st.epoch % cfg.save_interval == 0)
         trainer.save(ckpt + "/epoch_" + std::to_string(st.epoch) + ".pt");
       trainer.save(ckpt + "/last.pt");
+    }
+    if (validate && (st.epoch % cfg.validation_interval == 0 || st.epoch == until)) {
+      const auto t0 = std::chrono::steady_clock::now();
+      EvalOptions vo;
+      vo.num_envs = cfg.validation_num_envs;
+      vo.seed = int64_t(cfg.validation_seed);
+      vo.frames = false;
+      if (!val_env) val_env = make_nav_env(eval_env_config(cfg, vo));
+      const EvalResult r = evaluate(trainer, *val_env, vo);
+      std::ofstream(val_csv, std::ios::app) << st.epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
+                                            << r.reward_std << "\n";
+      if (val_best.beaten_by(r.k, r.reward_mean)) {
+        val_best = {st.epoch, r.k, r.n, r.reward_mean};
+        sum.best_val_checkpoint = ckpt + "/best_val.pt";
+        sum.best_val_epoch = st.epoch;
+        sum.best_val_successes = r.k;
+        sum.best_val_drones = r.n;
+        trainer.save(sum.best_val_checkpoint);
+      }
+      sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!opt.quiet && !tty)
+        std::printf("%svalidation at epoch %d: %s (best %d/%d at epoch %d)\n", label.c_str(), st.epoch,
+                    eval_summary_line(r).c_str(), val_best.k, val_best.n, val_best.epoch);
     }
     const double eta = sum.seconds / sum.epochs_run * (until - st.epoch);
     const int width = 24, filled = int(width * double(st.epoch - first) / std::max(1, until - first));
@@ -150,11 +217,20 @@ TrainSummary train_run(const TrainConfig& cfg, const std::string& text, const st
                       : "");
   }
   if (!fs::exists(csv) || opt.resume.empty()) write_text_atomic(csv, std::string(kMetricsCsvHeader) + "\n");
+  if (opt.resume.empty())  // a fresh run in an old folder: no stale validated choice
+    for (const char* stale : {"/checkpoints/best_val.pt", "/validation.csv", "/policy_best_val.pt"})
+      fs::remove(out + stale);
   if (trainer.epoch() == 0 && opt.save_every_epoch) trainer.save(out + "/checkpoints/init.pt");
   TrainSummary sum = train_epochs(trainer, cfg.max_epochs, out, opt);
   sum.final_checkpoint = out + "/checkpoints/final.pt";
   trainer.save(sum.final_checkpoint);
-  if (cfg.task == "nav" && opt.export_policy) trainer.export_policy(out + "/policy.pt");
+  if (cfg.task == "nav" && opt.export_policy) {
+    trainer.export_policy(out + "/policy.pt");
+    if (!sum.best_val_checkpoint.empty()) {  // the validated choice as well (the trainer is done with)
+      trainer.load(sum.best_val_checkpoint);
+      trainer.export_policy(out + "/policy_best_val.pt");
+    }
+  }
   return sum;
 }
 

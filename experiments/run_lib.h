@@ -5,7 +5,8 @@
 // (top view coloured by speed, first-person strip, reward curve).
 //
 // Run folder of a training (train_run): config.yaml, metrics.csv (kMetricsCsvHeader, one row per epoch),
-// checkpoints/{init,best,last,final,epoch_<N>}.pt, policy.pt (TorchScript, task nav).
+// checkpoints/{init,best,last,final,epoch_<N>}.pt, policy.pt (TorchScript, task nav); with validation on,
+// validation.csv and checkpoints/best_val.pt.
 #pragma once
 
 #include <cstdint>
@@ -47,6 +48,11 @@ struct TrainSummary {
   double final_success_rate = 0.0;
   double seconds = 0.0;            // wall time of the epochs
   std::string best_checkpoint;     // "" when none was written
+  // Validation (TrainConfig validation.interval > 0): checkpoints/best_val.pt, the policy with the most successes
+  // on the validation starts (then the higher mean return), "" when none; its epoch and result.
+  std::string best_val_checkpoint;
+  int best_val_epoch = -1, best_val_successes = 0, best_val_drones = 0;
+  double validation_seconds = 0.0;  // wall time of the validations (not in `seconds`)
   std::string final_checkpoint;
   std::string metrics_csv;
 };
@@ -54,7 +60,9 @@ struct TrainSummary {
 // Runs epochs until trainer.epoch() == until_epoch: appends a row per epoch to <out_dir>/metrics.csv (which must
 // exist with its header), saves checkpoints under <out_dir>/checkpoints as the options say, shows the progress
 // line (a bar on a terminal, a line every 10 epochs otherwise). best.pt is written when the trainer's
-// 100-episode mean return beats what it was at the start of this call. Writes no final.pt (train_run does).
+// 100-episode mean return beats what it was at the start of this call; with validation on (TrainConfig
+// validation.interval), best_val.pt whenever the validation result beats the best in validation.csv (a resumed
+// run keeps the rows up to its epoch). Writes no final.pt (train_run does).
 TrainSummary train_epochs(learn::ShacTrainer& trainer, int until_epoch, const std::string& out_dir,
                           const TrainOptions& options);
 

@@ -40,8 +40,8 @@ double TrainConfig::lr_at(double lr0, int epoch, int length) const {
 
 TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   root.check_keys({"seed", "num_threads", "max_epochs", "horizon", "gamma", "lambda", "lpf", "obs_rms",
-                   "save_interval", "actor", "critic", "cenet", "visual", "observation", "optim", "eval", "env", "task",
-                   "hover"});
+                   "save_interval", "actor", "critic", "cenet", "visual", "observation", "optim", "eval",
+                   "validation", "env", "task", "hover"});
   TrainConfig c;
   if (root.has("seed")) c.seed = std::uint64_t(root.child("seed").as_int_in(0, 2147483647));
   ri(root, "num_threads", &c.num_threads, 1, 256);
@@ -127,6 +127,16 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
     r.check_keys({"num_envs", "seed"});
     ri(r, "num_envs", &c.eval_num_envs, 1, 4096);
     if (r.has("seed")) c.eval_seed = std::uint64_t(r.child("seed").as_int_in(0, 2147483647));
+  }
+  if (root.has("validation")) {
+    const yaml::Reader r = root.child("validation");
+    r.check_keys({"interval", "num_envs", "seed"});
+    ri(r, "interval", &c.validation_interval, 0, 10000000);
+    ri(r, "num_envs", &c.validation_num_envs, 1, 4096);
+    if (r.has("seed")) c.validation_seed = std::uint64_t(r.child("seed").as_int_in(0, 2147483647));
+    if (c.validation_interval > 0 && c.validation_seed == c.eval_seed)
+      (r.has("seed") ? r.child("seed") : r).fail("seed must differ from eval.seed (" + std::to_string(c.eval_seed) +
+                           "): selecting on the evaluation's own starts would overstate its result");
   }
   c.task = root.get("task", c.task);
   if (c.task != "nav" && c.task != "hover") root.child("task").fail("expected nav or hover, got '" + c.task + "'");

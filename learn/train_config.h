@@ -27,6 +27,11 @@
 //   optim:  {betas: [0.7, 0.95], weight_decay: 5e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1e-5}
 //                            # lr_schedule: cosine | linear | constant, applied to all optimizers per epoch
 //   eval:   {num_envs: 10, seed: 1000}
+//   validation: {interval: 0, num_envs: 10, seed: 77}
+//                            # model selection (task nav): every `interval` epochs and at the last (0 = off), the
+//                            # deterministic policy flies one episode on num_envs drones from this seed's starts
+//                            # and dynamics (it must differ from eval.seed); checkpoints/best_val.pt keeps the best
+//                            # (most successes, then the higher mean return), validation.csv every result
 //   env:    {...}            # the navigation environment, sim/nav_env_config.h (task: nav)
 //   task: nav                # nav (NavEnv) | hover (learn/hover_env.h, state only)
 //   hover:  {...}            # learn/hover_env.h, with task: hover
@@ -90,6 +95,10 @@ struct TrainConfig {
 
   int eval_num_envs = 10;
   std::uint64_t eval_seed = 1000;
+
+  int validation_interval = 0;  // 0 = no validation
+  int validation_num_envs = 10;
+  std::uint64_t validation_seed = 77;
 
   std::string task = "nav";
   sim::NavEnvConfig env;

@@ -20,7 +20,12 @@ fi
 if "$BIN" train --help >/dev/null 2>&1; then
   # GRaD-Nav: train with the CPU-sized default config (scene long_traj_mid), then the paper's evaluation.
   "$BIN" train --config experiments/configs/default.yaml -o "$OUT/train"
-  "$BIN" eval --checkpoint "$OUT/train/checkpoints/final.pt" -o "$OUT/eval"
-  echo "GRaD-Nav report: $OUT/eval/eval.md (figures beside it; policy $OUT/train/policy.pt)"
+  # The validated choice (config validation.*) when there is one, else the last epoch's policy.
+  CKPT="$OUT/train/checkpoints/best_val.pt"
+  [ -f "$CKPT" ] || CKPT="$OUT/train/checkpoints/final.pt"
+  "$BIN" eval --checkpoint "$CKPT" -o "$OUT/eval"
+  POLICY="$OUT/train/policy_best_val.pt"
+  [ -f "$POLICY" ] || POLICY="$OUT/train/policy.pt"
+  echo "GRaD-Nav report: $OUT/eval/eval.md (figures beside it; policy $POLICY)"
 fi
 echo "main job done: see $OUT/"

@@ -130,3 +130,63 @@ TEST_CASE("experiment trajectories --budget tiny: trains per scene, speed-colour
   CHECK(fs::exists(out / "top_view_1_gate_mid.png"));
   done(out);
 }
+
+TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoch, kept across a resume",
+          "[experiments][smoke][validation]") {
+  const fs::path gradnav = kBuild / "experiments" / "gradnav";
+  REQUIRE(fs::exists(gradnav));
+  const fs::path dir = fs::temp_directory_path() / ("gradnav_smoke_validation_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  {
+    std::ofstream f(dir / "tiny.yaml");
+    f << "max_epochs: 2\nhorizon: 8\nsave_interval: 0\ncritic: {iterations: 2}\neval: {num_envs: 2}\n"
+         "validation: {interval: 1, num_envs: 3, seed: 5}\n"
+         "env: {scene: gate_mid, num_envs: 4, episode_length: 40}\n";
+  }
+  const char* scenes = std::getenv("GRADNAV_SCENE_DIR");
+  const std::string scene_dir = scenes && *scenes ? scenes : (kBuild / "smoke" / "scenes").string();
+  const fs::path run = dir / "run";
+  auto train = [&](const std::string& args) {
+    const std::string cmd = "cd " + kSource.string() + " && GRADNAV_SCENE_DIR=" + scene_dir + " " +
+                            gradnav.string() + " train -q " + args + " > " + (dir / "log").string() + " 2>&1";
+    const int status = std::system(cmd.c_str());
+    INFO(cmd << "\n" << read(dir / "log"));
+    REQUIRE(WIFEXITED(status));
+    REQUIRE(WEXITSTATUS(status) == 0);
+  };
+  // Rows of validation.csv: epoch, successes, drones, mean and std return.
+  auto rows = [&] {
+    std::vector<std::vector<std::string>> r;
+    std::ifstream f(run / "validation.csv");
+    std::string line;
+    std::getline(f, line);
+    CHECK(line == "epoch,successes,drones,reward_mean,reward_std");
+    while (std::getline(f, line)) r.push_back(csv_cells(line));
+    return r;
+  };
+  train("--config " + (dir / "tiny.yaml").string() + " -o " + run.string());
+  auto r = rows();
+  REQUIRE(r.size() == 2);  // every epoch (interval 1)
+  CHECK(r[0][0] == "1");
+  CHECK(r[1][2] == "3");  // validation.num_envs drones
+  CHECK(fs::exists(run / "checkpoints" / "best_val.pt"));
+  CHECK(fs::exists(run / "policy_best_val.pt"));
+  // Resumed to 3 epochs: the two rows stay, a third is added.
+  train("--config " + (run / "config.yaml").string() + " --resume " + (run / "checkpoints" / "final.pt").string() +
+        " --epochs 3 -o " + run.string());
+  r = rows();
+  REQUIRE(r.size() == 3);
+  CHECK(r[2][0] == "3");
+  // The validation seed may not be the evaluation's.
+  {
+    std::ofstream f(dir / "clash.yaml");
+    f << "eval: {seed: 5}\nvalidation: {interval: 1, seed: 5}\n";
+  }
+  const std::string cmd = gradnav.string() + " train -q --config " + (dir / "clash.yaml").string() + " -o " +
+                          (dir / "clash").string() + " > " + (dir / "log").string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  CHECK(WEXITSTATUS(status) != 0);
+  CHECK(read(dir / "log").find("validation.seed") != std::string::npos);
+  fs::remove_all(dir);
+}
