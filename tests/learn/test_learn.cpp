@@ -224,6 +224,12 @@ TEST_CASE("config: the paper config carries the paper's table; unknown keys are 
   CHECK(p.backbone == "squeezenet");
   const TrainConfig d = TrainConfig::load(std::string(GRADNAV_TEST_DATA_DIR) + "/../../experiments/configs/default.yaml");
   CHECK(d.backbone == "small_cnn");
+  CHECK(d.validation_interval == 25);  // the default selects best_val.pt on seed 77 ...
+  CHECK(d.validation_seed != d.eval_seed);  // ... never on the evaluation's starts
+  CHECK(p.validation_interval == 0);  // the paper picks its "best policy" by training reward
+  CHECK_THROWS_WITH(TrainConfig::parse("validation: {interval: 5, seed: 1000}", "x.yaml"),
+                    Catch::Contains("validation.seed"));
+  CHECK_THROWS_WITH(TrainConfig::parse("validation: {every: 5}", "x.yaml"), Catch::Contains("every"));
   CHECK_THROWS_WITH(TrainConfig::parse("actor: {lr: 1e-4, lrr: 2}", "x.yaml"), Catch::Contains("lrr"));
   CHECK_THROWS_WITH(TrainConfig::parse("horizon: 0", "x.yaml"), Catch::Contains("horizon"));
   CHECK_THROWS_WITH(TrainConfig::parse("optim: {lr_schedule: step}", "x.yaml"), Catch::Contains("lr_schedule"));
