@@ -115,9 +115,8 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
   if (best > -1e300) sum.best_mean_return = best;
   sum.final_mean_return = std::numeric_limits<double>::quiet_NaN();
   const std::string label = opt.label.empty() ? "" : opt.label + " ";
-  // Validation (TrainConfig validation.*): its own env, built on first use.
+  // Validation (TrainConfig validation.*).
   const bool validate = cfg.validation_interval > 0 && cfg.task == "nav" && until > first;
-  std::unique_ptr<sim::NavEnv> val_env;
   ValidationBest val_best;
   const std::string val_csv = out + "/validation.csv";
   if (validate) {
@@ -165,7 +164,9 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
       vo.num_envs = cfg.validation_num_envs;
       vo.seed = int64_t(cfg.validation_seed);
       vo.frames = false;
-      if (!val_env) val_env = make_nav_env(eval_env_config(cfg, vo));
+      // A fresh env each time: the same starts and dynamics at every validation (a reused env would draw new
+      // ones on reset), so epoch E's result is `gradnav eval --seed <validation.seed>` of that epoch's policy.
+      const std::unique_ptr<sim::NavEnv> val_env = make_nav_env(eval_env_config(cfg, vo));
       const EvalResult r = evaluate(trainer, *val_env, vo);
       std::ofstream(val_csv, std::ios::app) << st.epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
                                             << r.reward_std << "\n";

@@ -29,7 +29,7 @@ cenet:
 visual: {backbone: small_cnn, weights: "", embedding: 24}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
 eval: {num_envs: 10, seed: 1000}
-validation: {interval: 25, num_envs: 10, seed: 77}   # best_val.pt: model selection on other starts than eval's
+validation: {interval: 0, num_envs: 10, seed: 77}   # off: 10 drones proved too few to choose by (README "Training")
 task: nav
 env:
   scene: long_traj_mid
