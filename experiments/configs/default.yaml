@@ -3,8 +3,8 @@
 # (frozen random, as the authors' visual pathway). paper.yaml has the paper's full table. learn/train_config.h
 # documents every key. Changed from the paper's rewards (README "Training"): waypoint weight 6 (paper 2),
 # reference position gain 2, the rewarded waypoint moves on only once reached, and the height term follows the
-# reference trajectory's height; 6/10 on long_traj_mid at 400 epochs (18 min, 2 cores) against 0/10 with the
-# paper's rewards.
+# reference trajectory's height; long_traj_mid: final.pt 6/10, best_val.pt (validation below) 10/10, 400 epochs in
+# 21 min + 4 min of validation on the loaded 2-core machine, against 0/10 with the paper's rewards.
 seed: 1
 num_threads: 1               # LibTorch intra-op threads; 2 was 10x slower on the shared 2-core machine (small ops)
 max_epochs: 400
@@ -29,7 +29,7 @@ cenet:
 visual: {backbone: small_cnn, weights: "", embedding: 24}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
 eval: {num_envs: 10, seed: 1000}
-validation: {interval: 0, num_envs: 10, seed: 77}   # off: 10 drones proved too few to choose by (README "Training")
+validation: {interval: 25, num_envs: 10, seed: 77}  # checkpoints/best_val.pt: the best of 16 validations on other starts than eval's
 task: nav
 env:
   scene: long_traj_mid

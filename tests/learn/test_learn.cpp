@@ -224,8 +224,8 @@ TEST_CASE("config: the paper config carries the paper's table; unknown keys are 
   CHECK(p.backbone == "squeezenet");
   const TrainConfig d = TrainConfig::load(std::string(GRADNAV_TEST_DATA_DIR) + "/../../experiments/configs/default.yaml");
   CHECK(d.backbone == "small_cnn");
-  CHECK(d.validation_interval == 0);  // off by default (10 validation drones chose worse than the last epoch)
-  CHECK(d.validation_seed != d.eval_seed);  // and when on, never on the evaluation's starts
+  CHECK(d.validation_interval == 25);  // the default picks best_val.pt on seed 77 ...
+  CHECK(d.validation_seed != d.eval_seed);  // ... never on the evaluation's starts
   CHECK(p.validation_interval == 0);  // the paper picks its "best policy" by training reward
   CHECK_THROWS_WITH(TrainConfig::parse("validation: {interval: 5, seed: 1000}", "x.yaml"),
                     Catch::Contains("validation.seed"));
