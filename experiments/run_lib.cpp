@@ -119,15 +119,7 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
   const bool validate = cfg.validation_interval > 0 && cfg.task == "nav" && until > first;
   ValidationBest val_best;
   const std::string val_csv = out + "/validation.csv";
-  if (validate) {
-    val_best = resume_validation_csv(val_csv, first);
-    if (val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
-      sum.best_val_checkpoint = ckpt + "/best_val.pt";
-      sum.best_val_epoch = val_best.epoch;
-      sum.best_val_successes = val_best.k;
-      sum.best_val_drones = val_best.n;
-    }
-  }
+  if (validate) val_best = resume_validation_csv(val_csv, first);
   while (trainer.epoch() < until) {
     const EpochStats st = trainer.train_epoch();
     metrics << metrics_csv_row(st) << "\n";
@@ -172,11 +164,7 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
                                             << r.reward_std << "\n";
       if (val_best.beaten_by(r.k, r.reward_mean)) {
         val_best = {st.epoch, r.k, r.n, r.reward_mean};
-        sum.best_val_checkpoint = ckpt + "/best_val.pt";
-        sum.best_val_epoch = st.epoch;
-        sum.best_val_successes = r.k;
-        sum.best_val_drones = r.n;
-        trainer.save(sum.best_val_checkpoint);
+        trainer.save(ckpt + "/best_val.pt");
       }
       sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (!opt.quiet && !tty)
@@ -196,6 +184,12 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
     std::fflush(stdout);
   }
   if (tty && sum.epochs_run > 0) std::printf("\n");
+  if (validate && val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
+    sum.best_val_checkpoint = ckpt + "/best_val.pt";
+    sum.best_val_epoch = val_best.epoch;
+    sum.best_val_successes = val_best.k;
+    sum.best_val_drones = val_best.n;
+  }
   return sum;
 }
 
