@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
@@ -25,6 +26,7 @@ using learn::TrainConfig;
 void register_train(CLI::App& app) {
   struct Args {
     std::string config, out, resume;
+    std::vector<std::string> sets;
     int epochs = 0;
     bool quiet = false;
   };
@@ -34,13 +36,18 @@ void register_train(CLI::App& app) {
   cmd->add_option("-o,--out", a->out, "Run folder (default results/train/<config name>)");
   cmd->add_option("--resume", a->resume, "Continue from a checkpoint (e.g. <run>/checkpoints/last.pt)");
   cmd->add_option("--epochs", a->epochs, "Override max_epochs");
+  cmd->add_option("--set", a->sets,
+                  "Override keys: a YAML mapping merged over --config (repeatable; the run's config.yaml records it), "
+                  "e.g. --set '{env: {scene: long_traj_right}}'");
   cmd->add_flag("-q,--quiet", a->quiet, "No progress bar");
   cmd->callback([a] {
     std::string text = read_text(a->config);
     TrainConfig cfg = TrainConfig::load(a->config);
-    if (a->epochs > 0) {  // the stored text must say the override too (one max_epochs key, merged as overrides are)
-      const RunConfig rc =
-          compose_config(a->config, {"{max_epochs: " + std::to_string(a->epochs) + "}"}, "gradnav train --epochs");
+    // The stored text must say the overrides too (merged keys, with a comment naming each).
+    std::vector<std::string> overrides = a->sets;
+    if (a->epochs > 0) overrides.push_back("{max_epochs: " + std::to_string(a->epochs) + "}");
+    if (!overrides.empty()) {
+      const RunConfig rc = compose_config(a->config, overrides, "gradnav train");
       text = rc.text;
       cfg = rc.cfg;
     }

@@ -428,6 +428,18 @@ void write_eval_report(const std::string& out, const EvalResult& res, const sim:
     md << b;
   }
   write_text_atomic(out + "/eval.md", md.str());
+  // Every drone's path, for plots and analysis of one's own (step 0 = the start).
+  std::ostringstream traj;
+  traj << "env,step,x,y,z,speed\n";
+  for (std::size_t e = 0; e < res.traces.size(); ++e) {
+    const DroneTrace& t = res.traces[e];
+    for (std::size_t k = 0; k < t.p_W.size(); ++k) {
+      std::snprintf(b, sizeof b, "%zu,%zu,%.4f,%.4f,%.4f,%.4f\n", e, k, t.p_W[k].x(), t.p_W[k].y(), t.p_W[k].z(),
+                    t.speed[k]);
+      traj << b;
+    }
+  }
+  write_text_atomic(out + "/trajectories.csv", traj.str());
   if (figures) {
     top_view(out + "/top_view.png", env, res.traces);
     frame_strip(out + "/first_person.png", res.frames);

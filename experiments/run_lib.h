@@ -119,8 +119,8 @@ struct LoadedPolicy {
 LoadedPolicy load_policy(const std::string& checkpoint, const std::string& config_path, const EvalOptions& options);
 
 // eval.md (success k/n, reward mean ± std, one row per drone: end reason, waypoints, clearance, closest approach
-// to each waypoint) and eval.csv; with `figures` also top_view.png, first_person.png and, when metrics_csv exists,
-// reward_curve.png. `what` names the policy in the title (e.g. the checkpoint path).
+// to each waypoint), eval.csv and trajectories.csv (env, step, x, y, z, speed: every drone's path); with
+// `figures` also top_view.png, first_person.png and, when metrics_csv exists, reward_curve.png. `what` names the policy in the title (e.g. the checkpoint path).
 void write_eval_report(const std::string& out_dir, const EvalResult& result, const sim::NavEnv& env,
                        const std::string& what, const std::string& metrics_csv, bool figures);
 // One line: "success 3/10, reward 4594.1 ± 1081.6".

@@ -3,7 +3,7 @@
 //   Actor       pi(a | o, z, e): x = [o_t (16), z_t (16), e_t (24)] (normalized) -> MLP 512-256-128 (Linear, ELU,
 //               LayerNorm) -> mu [N, 4]; a = tanh(mu + exp(log_std) eps), log_std [4] learnable and state-independent
 //               (init -1, reference §7.2). Deterministic evaluation uses tanh(mu).
-//   Critic      V(s, z): x = [s_t (43), z_t (16)] (normalized) -> MLP 512-256-128 -> [N]. Orthogonal init, gain sqrt 2.
+//   Critic      V(s, z): x = [s_t (46), z_t (16)] (normalized) -> MLP 512-256-128 -> [N]. Orthogonal init, gain sqrt 2.
 //   CENet       beta-VAE (Sec. III-B.4, reference §7.4): encoder over a history [N, H, D] (H = 5 steps of
 //               [o_t, e_t], D = 16 + 24, oldest first) -> 256-256-256 -> (mu, logvar) [N, 16]; decoder 32-64-128-256
 //               -> o_{t+1} [N, 16]. Loss = MSE(recon, o_{t+1}) + beta KL(q(z|H) || N(0, I)), mean over samples.

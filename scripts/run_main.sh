@@ -18,8 +18,8 @@ if "$BIN" plan --help >/dev/null 2>&1; then
   "$BIN" plan --scene "scenes/$SCENE.yaml" -o "$OUT/reference.csv" --figure "$OUT/reference.png"
 fi
 if "$BIN" train --help >/dev/null 2>&1; then
-  # GRaD-Nav: train with the CPU-sized default config (scene long_traj_mid), then the paper's evaluation.
-  "$BIN" train --config experiments/configs/default.yaml -o "$OUT/train"
+  # GRaD-Nav: train with the CPU-sized default config on $SCENE, then the paper's evaluation.
+  "$BIN" train --config experiments/configs/default.yaml --set "{env: {scene: $SCENE}}" -o "$OUT/train"
   # The validated choice (config validation.*) when there is one, else the last epoch's policy.
   CKPT="$OUT/train/checkpoints/best_val.pt"
   [ -f "$CKPT" ] || CKPT="$OUT/train/checkpoints/final.pt"

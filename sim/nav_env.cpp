@@ -286,7 +286,15 @@ Observation NavEnv::build_observation() const {
   const at::Tensor sign = 1.0 - 2.0 * (q.narrow(1, 0, 1).detach() < 0).to(q.scalar_type());
   const at::Tensor clean = at::cat({state_.p_W.narrow(1, 2, 1), q * sign, state_.v_W, current_command(), cmd_prev_}, 1);
   Observation o;
-  o.privileged = at::nan_to_num(at::cat({clean, state_.p_W, depth_prior_}, 1), 0.0, 1e3, -1e3);
+  // The rewarded waypoint relative to the drone: differentiable in p_W, the waypoint itself a constant.
+  std::vector<double> w(3 * std::size_t(n));
+  for (int64_t i = 0; i < n; ++i) {
+    const Vector3d& wi = waypoints_[std::min<std::size_t>(std::size_t(wp_next_[std::size_t(i)]), waypoints_.size() - 1)];
+    for (int a = 0; a < 3; ++a) w[3 * std::size_t(i) + a] = wi[a];
+  }
+  const at::Tensor w_next = at::from_blob(w.data(), {n, 3}, at::kDouble).to(dtype());
+  o.privileged =
+      at::nan_to_num(at::cat({clean, state_.p_W, depth_prior_, w_next - state_.p_W}, 1), 0.0, 1e3, -1e3);
   at::Tensor noisy = clean;
   if (cfg_.observation_noise > 0.0) {
     const auto opts = clean.options().requires_grad(false);
@@ -397,7 +405,7 @@ enum StateTensor : std::size_t {
   kPrivileged, // dtype [N, kPrivilegedDim]
   kNumStateTensors
 };
-constexpr int64_t kStateFormat = 1;
+constexpr int64_t kStateFormat = 2;  // 2: s_t gained w_next - p_W (46 columns)
 
 std::string shape_str(const at::Tensor& t) {
   if (!t.defined()) return "undefined";

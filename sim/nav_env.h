@@ -8,8 +8,10 @@
 //                 delayed (first order, per-env factors). See sim/quad_config.h for the ranges.
 //   obs o_t       [N, 16] = [h, q_WB (w x y z, w >= 0), v_W, u_t, u_{t-1}]; h = z_W (m), v_W world velocity (m/s),
 //                 u = applied (delayed) command (omega_d rad/s x3, c). Uniform noise on h, q, v (observation_noise).
-//   privileged s_t [N, 43] = [o_t without noise, p_W, d_t]; d_t = depth (m, clamped to depth_max, empty pixels =
-//                 depth_max) average-pooled to a 4 x 6 grid (rows top to bottom, columns left to right), row-major.
+//   privileged s_t [N, 46] = [o_t without noise, p_W, d_t, w_next - p_W]; d_t = depth (m, clamped to depth_max,
+//                 empty pixels = depth_max) average-pooled to a 4 x 6 grid (rows top to bottom, columns left to
+//                 right), row-major; w_next = the waypoint the reward pulls to (world frame, m), so that the critic
+//                 can tell a drone that reached a waypoint from one that missed it at the same spot.
 //   rgb           [N, H, W, 3] in [0, 1]; depth [N, H, W] metres along the optical axis. No gradient: rendered
 //                 from detached poses T_WC = T_WB T_BC (render/conventions.h).
 //   reward r_t    [N], the sum of the weighted terms of reward_term_names() (paper reward table, per env; a
@@ -63,12 +65,12 @@ inline constexpr int64_t kActionDim = 4;
 inline constexpr int64_t kObsDim = 16;
 inline constexpr int64_t kDepthPriorDim = 24;  // 4 rows x 6 columns
 inline constexpr int64_t kDepthPriorRows = 4, kDepthPriorCols = 6;
-inline constexpr int64_t kPrivilegedDim = kObsDim + 3 + kDepthPriorDim;  // 43
+inline constexpr int64_t kPrivilegedDim = kObsDim + 3 + kDepthPriorDim + 3;  // 46
 
 // Column offsets in o_t and s_t.
 namespace obs_layout {
 inline constexpr int64_t kHeight = 0, kQuat = 1, kVelocity = 5, kCommand = 8, kPrevCommand = 12;
-inline constexpr int64_t kPrivPosition = 16, kPrivDepth = 19;
+inline constexpr int64_t kPrivPosition = 16, kPrivDepth = 19, kPrivToWaypoint = 43;
 }  // namespace obs_layout
 
 enum class Termination : int {
@@ -87,7 +89,7 @@ inline bool is_early_termination(Termination t) { return t != Termination::kNone
 
 struct Observation {
   at::Tensor obs;         // [N, 16]
-  at::Tensor privileged;  // [N, 43]
+  at::Tensor privileged;  // [N, 46]
   at::Tensor rgb;         // [N, H, W, 3], undefined when RGB rendering is off
   at::Tensor depth;       // [N, H, W], undefined when rendering is off
 };

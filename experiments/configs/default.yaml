@@ -1,13 +1,14 @@
-# GRaD-Nav, CPU-sized default (2 cores, ~30 min): the paper's algorithm and networks (SHAC, horizon 32, actor and
+# GRaD-Nav, CPU-sized default (2 cores, <= 30 min): the paper's algorithm and networks (SHAC, horizon 32, actor and
 # critic 512-256-128, CENet beta-VAE, z in R^16, e in R^24) with fewer envs and epochs and the small CNN backbone
 # (frozen random, as the authors' visual pathway). paper.yaml has the paper's full table. learn/train_config.h
 # documents every key. Changed from the paper's rewards (README "Training"): waypoint weight 6 (paper 2),
 # reference position gain 2, the rewarded waypoint moves on only once reached, and the height term follows the
-# reference trajectory's height; long_traj_mid: final.pt 6/10, best_val.pt (validation below) 10/10, 400 epochs in
-# 21 min + 4 min of validation on the loaded 2-core machine, against 0/10 with the paper's rewards.
+# reference trajectory's height; the critic also sees the rewarded waypoint (sim/nav_env.h, s_t). 600 epochs with
+# validation: long_traj_mid best_val.pt 9/10, long_traj_right (--set '{env: {scene: long_traj_right}}') 9/10
+# (README "Training" has the times).
 seed: 1
 num_threads: 1               # LibTorch intra-op threads; 2 was 10x slower on the shared 2-core machine (small ops)
-max_epochs: 400
+max_epochs: 600
 horizon: 32
 gamma: 0.99
 lambda: 0.95
@@ -29,7 +30,7 @@ cenet:
 visual: {backbone: small_cnn, weights: "", embedding: 24}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
 eval: {num_envs: 10, seed: 1000}
-validation: {interval: 25, num_envs: 10, seed: 77}  # checkpoints/best_val.pt: the best of 16 validations on other starts than eval's
+validation: {interval: 25, num_envs: 10, seed: 77}  # checkpoints/best_val.pt: the best of 24 validations on other starts than eval's
 task: nav
 env:
   scene: long_traj_mid

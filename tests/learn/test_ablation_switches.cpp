@@ -25,7 +25,7 @@ namespace {
 constexpr int64_t kH = 36, kW = 64;
 constexpr float kVelocity = 3.0f, kDepth = 5.0f;
 
-// A navigation-shaped env without a scene: o_t [N, 16] with a constant velocity, s_t [N, 43], a black RGB image and a
+// A navigation-shaped env without a scene: o_t [N, 16] with a constant velocity, s_t [N, 46], a black RGB image and a
 // constant depth; reward -|a|^2 (differentiable), episodes never end. Fast, and every input is known.
 struct ImageEnv : TrainEnv {
   int n;

@@ -98,6 +98,9 @@ TEST_CASE("experiment ablation --budget tiny: 2 variants x 1 scene, table, figur
   CHECK(fs::exists(out / "runs" / "gate_mid" / "proposed" / "eval" / "eval.md"));
   CHECK(read(out / "runs" / "gate_mid" / "proposed" / "eval" / "eval.md").find("closest approach") !=
         std::string::npos);
+  // Every drone's path: a header, then each drone's start (step 0) and steps.
+  const std::string traj = read(out / "runs" / "gate_mid" / "proposed" / "eval" / "trajectories.csv");
+  CHECK(traj.rfind("env,step,x,y,z,speed\n0,0,", 0) == 0);
   done(out);
 }
 
@@ -141,7 +144,7 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
   {
     std::ofstream f(dir / "tiny.yaml");
     f << "max_epochs: 2\nhorizon: 8\nsave_interval: 0\ncritic: {iterations: 2}\neval: {num_envs: 2}\n"
-         "validation: {interval: 1, num_envs: 3, seed: 5}\n"
+         "validation: {interval: 1, num_envs: 2, seed: 5}\n"
          "env: {scene: gate_mid, num_envs: 4, episode_length: 40}\n";
   }
   const char* scenes = std::getenv("GRADNAV_SCENE_DIR");
@@ -165,11 +168,12 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
     while (std::getline(f, line)) r.push_back(csv_cells(line));
     return r;
   };
-  train("--config " + (dir / "tiny.yaml").string() + " -o " + run.string());
+  // --set merges keys over --config, and the run's config.yaml keeps them (the resume below reads it).
+  train("--config " + (dir / "tiny.yaml").string() + " --set '{validation: {num_envs: 3}}' -o " + run.string());
   auto r = rows();
   REQUIRE(r.size() == 2);  // every epoch (interval 1)
   CHECK(r[0][0] == "1");
-  CHECK(r[1][2] == "3");  // validation.num_envs drones
+  CHECK(r[1][2] == "3");  // validation.num_envs drones, from --set
   CHECK(fs::exists(run / "checkpoints" / "best_val.pt"));
   CHECK(fs::exists(run / "policy_best_val.pt"));
   // Resumed to 3 epochs: the two rows stay, a third is added.
@@ -178,6 +182,7 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
   r = rows();
   REQUIRE(r.size() == 3);
   CHECK(r[2][0] == "3");
+  CHECK(r[2][2] == "3");
   // The validation seed may not be the evaluation's.
   {
     std::ofstream f(dir / "clash.yaml");
@@ -188,5 +193,10 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
   const int status = std::system(cmd.c_str());
   CHECK(WEXITSTATUS(status) != 0);
   CHECK(read(dir / "log").find("validation.seed") != std::string::npos);
+  // An override that is not a YAML mapping (here key=value) is named in the error.
+  const std::string bad = gradnav.string() + " train -q --config " + (dir / "tiny.yaml").string() +
+                           " --set 'max_epochs=3' -o " + (dir / "bad").string() + " > " + (dir / "log").string() + " 2>&1";
+  CHECK(WEXITSTATUS(std::system(bad.c_str())) != 0);
+  CHECK(read(dir / "log").find("override 'max_epochs=3' is not a YAML mapping") != std::string::npos);
   fs::remove_all(dir);
 }

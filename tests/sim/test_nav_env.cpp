@@ -91,7 +91,7 @@ TEST_CASE("observations follow the documented layout", "[sim][env]") {
   const Observation& o = env->observation();
   REQUIRE(o.obs.sizes() == at::IntArrayRef({3, kObsDim}));
   REQUIRE(o.privileged.sizes() == at::IntArrayRef({3, kPrivilegedDim}));
-  REQUIRE(kPrivilegedDim == 43);
+  REQUIRE(kPrivilegedDim == 46);
   const int H = env->camera().height, W = env->camera().width;
   CHECK(H == 36);
   CHECK(W == 64);
@@ -120,6 +120,10 @@ TEST_CASE("observations follow the documented layout", "[sim][env]") {
   const double cell = depth.slice(0, r0, r1).slice(1, c0, c1).mean().item<double>();
   CHECK(pr[1][kPrivDepth + 1 * 6 + 2].item<double>() == Approx(cell).epsilon(1e-5));
   CHECK(pr.narrow(1, kPrivDepth, kDepthPriorDim).max().item<double>() <= c.render.depth_max + 1e-6);
+  // The rewarded waypoint relative to the drone: the first waypoint, just after the start.
+  const Eigen::Vector3d& w0 = env->waypoints()[0];
+  const at::Tensor w0_t = at::tensor({w0.x(), w0.y(), w0.z()}, at::kDouble).to(s.p_W.scalar_type());
+  CHECK(at::allclose(pr.narrow(1, kPrivToWaypoint, 3), w0_t.unsqueeze(0) - s.p_W, 1e-5, 1e-6));
   // Previous command after a second step = this step's command.
   StepResult r2 = env->step(hover_action(*env));
   CHECK(at::allclose(r2.next.obs.narrow(1, kPrevCommand, 4), ob.narrow(1, kCommand, 4)));
@@ -570,7 +574,7 @@ TEST_CASE("load_state: another env shape is refused with false, malformed state 
   std::vector<std::pair<std::string, std::vector<at::Tensor>>> cases;
   cases.emplace_back("no tensors", std::vector<at::Tensor>{});
   cases.emplace_back("a tensor missing", std::vector<at::Tensor>(good.begin(), good.end() - 1));
-  cases.emplace_back("format 2", broken(0, at::tensor({int64_t(2), int64_t(3), int64_t(0), good[0][3].item<int64_t>(),
+  cases.emplace_back("format 1 (s_t without w_next)", broken(0, at::tensor({int64_t(1), int64_t(3), int64_t(0), good[0][3].item<int64_t>(),
                                                        good[0][4].item<int64_t>(), good[0][5].item<int64_t>()})));
   cases.emplace_back("header of floats", broken(0, good[0].to(at::kFloat)));
   cases.emplace_back("state as float64", broken(1, good[1].to(at::kDouble)));
