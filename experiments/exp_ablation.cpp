@@ -12,9 +12,9 @@
 //   --budget tiny   the CI smoke test: 2 epochs x 4 envs x horizon 8, 40-step episodes, 2 eval drones (25 s for
 //                   all 10, measured at load ~4).
 //   --budget small  (default) experiments/configs/default.yaml (32 envs, horizon 32, small CNN, 600-step episodes)
-//                   with 50 epochs per training (51k env steps, a quarter of `gradnav train`'s default): 6 trainings
-//                   at ~2.5 s/epoch (RGB) and 4 at ~2 s/epoch (no RGB) on the idle 2-core machine ~ 20 min + ~2 min
-//                   of evaluation (estimate; measured 4-5 s/epoch with RGB at load ~5, so up to twice that).
+//                   with 50 epochs per training (51k env steps, a twelfth of `gradnav train`'s 600-epoch default):
+//                   6 trainings at ~2.5 s/epoch (RGB) and 4 at ~2 s/epoch (no RGB) on the idle 2-core machine ~ 20 min
+//                   + ~2 min of evaluation (estimate; measured 4-5 s/epoch with RGB at load ~5, so up to twice that).
 //   --budget paper  experiments/configs/paper.yaml: 128 envs, 600 epochs per training (GPU scale).
 #include <chrono>
 #include <cstdio>
