@@ -67,7 +67,7 @@ Dataset render_dataset(sim::NavEnv& env, int n, std::mt19937_64& rng, const Enco
     const sim::Observation& o = env.set_state(sim::hover_state(env.params(), P, Q));
     const int64_t keep = std::min(B, n - start);
     rgbs.push_back(o.rgb.slice(0, 0, keep).clone());
-    depths.push_back(o.privileged.slice(1, sim::obs_layout::kPrivDepth, sim::obs_layout::kPrivDepth + sim::kDepthPriorDim)
+    depths.push_back(o.privileged.narrow(1, sim::obs_layout::kPrivDepth, sim::kDepthPriorDim)
                          .slice(0, 0, keep)
                          .to(torch::kFloat)
                          .clone());

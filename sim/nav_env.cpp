@@ -24,6 +24,11 @@ namespace {
 using Eigen::Vector3d;
 using Eigen::Vector3f;
 
+// The waypoint the reward pulls to for an env whose next-waypoint index is `next`: the goal once all are reached.
+const Vector3d& rewarded_waypoint(const std::vector<Vector3d>& waypoints, int next) {
+  return waypoints[std::min<std::size_t>(std::size_t(next), waypoints.size() - 1)];
+}
+
 at::Tensor rows_tensor(const std::vector<int64_t>& rows) {
   return at::from_blob(const_cast<int64_t*>(rows.data()), {int64_t(rows.size())}, at::kLong).clone();
 }
@@ -289,7 +294,7 @@ Observation NavEnv::build_observation() const {
   // The rewarded waypoint relative to the drone: differentiable in p_W, the waypoint itself a constant.
   std::vector<double> w(3 * std::size_t(n));
   for (int64_t i = 0; i < n; ++i) {
-    const Vector3d& wi = waypoints_[std::min<std::size_t>(std::size_t(wp_next_[std::size_t(i)]), waypoints_.size() - 1)];
+    const Vector3d& wi = rewarded_waypoint(waypoints_, wp_next_[std::size_t(i)]);
     for (int a = 0; a < 3; ++a) w[3 * std::size_t(i) + a] = wi[a];
   }
   const at::Tensor w_next = at::from_blob(w.data(), {n, 3}, at::kDouble).to(dtype());
@@ -594,7 +599,7 @@ StepResult NavEnv::step(const at::Tensor& action_in) {
     const Vector3d p(r[0], r[1], r[2]), v(r[7], r[8], r[9]);
     float* c = &consts[13 * i];
     // The waypoint rewarded this step is the one being approached; progress is updated after.
-    const Vector3d& w_next = waypoints_[std::min<std::size_t>(wp_next_[i], W - 1)];
+    const Vector3d& w_next = rewarded_waypoint(waypoints_, wp_next_[i]);
     for (int a = 0; a < 3; ++a) c[a] = float(w_next[a]);
     if (cone_idx_[i] >= 0) {
       const Vector3f& x = obstacles_->points()[cone_idx_[i]];

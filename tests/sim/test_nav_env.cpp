@@ -574,8 +574,9 @@ TEST_CASE("load_state: another env shape is refused with false, malformed state 
   std::vector<std::pair<std::string, std::vector<at::Tensor>>> cases;
   cases.emplace_back("no tensors", std::vector<at::Tensor>{});
   cases.emplace_back("a tensor missing", std::vector<at::Tensor>(good.begin(), good.end() - 1));
-  cases.emplace_back("format 1 (s_t without w_next)", broken(0, at::tensor({int64_t(1), int64_t(3), int64_t(0), good[0][3].item<int64_t>(),
-                                                       good[0][4].item<int64_t>(), good[0][5].item<int64_t>()})));
+  cases.emplace_back("format 1 (s_t without w_next)",
+                     broken(0, at::tensor({int64_t(1), int64_t(3), int64_t(0), good[0][3].item<int64_t>(),
+                                           good[0][4].item<int64_t>(), good[0][5].item<int64_t>()})));
   cases.emplace_back("header of floats", broken(0, good[0].to(at::kFloat)));
   cases.emplace_back("state as float64", broken(1, good[1].to(at::kDouble)));
   cases.emplace_back("state with 20 columns", broken(1, good[1].narrow(1, 0, 20).clone()));
