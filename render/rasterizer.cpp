@@ -9,13 +9,14 @@
 #include <cstring>
 #include <numeric>
 
+#include <immintrin.h>
+
 #include "render/error.h"
 
 namespace gradnav {
 
 namespace {
 
-constexpr int kTile = 16;                  // tile side, pixels (3DGS)
 constexpr float kLowPass = 0.3f;           // EWA dilation, pixels^2 (3DGS)
 constexpr float kAlphaMax = 0.99f;         // alpha clamp (3DGS)
 constexpr float kAlphaMin = 1.0f / 255.0f; // contributions below are skipped (3DGS)
@@ -47,6 +48,8 @@ struct Splat2D {
   float opacity;
   float depth;          // z_C, m
   float r, g, b;
+  float q;              // support of the 1/255 rule: ca dx^2 + 2 cb dx dy + cc dy^2 <= q
+  float inv_ca;         // 1 / ca
   std::int16_t x0, y0, x1, y1;  // pixel rectangle [x0, x1) x [y0, y1) where alpha can reach 1/255
 };
 
@@ -57,7 +60,6 @@ struct Lanes {
   typedef float f __attribute__((vector_size(4 * N)));
   typedef std::int32_t i __attribute__((vector_size(4 * N)));
 };
-static_assert(kTile % 8 == 0, "tiles are composited in half rows of 8 pixels");
 
 // exp(x) on N lanes, branch-free: 2^(x log2 e) split into integer and fraction, a degree-6 polynomial for
 // 2^f (relative error < 1e-5), the exponent assembled in the float's bits (floor by truncation and a
@@ -87,6 +89,29 @@ inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
   return r;
 }
 
+// mask ? x : y per lane for a mask of all-ones / all-zeros lanes, as bit operations.
+template <typename VF, typename VI>
+inline VF bit_select(VI mask, VF x, VF y) {
+  VI xi, yi;
+  std::memcpy(&xi, &x, sizeof x);
+  std::memcpy(&yi, &y, sizeof y);
+  const VI r = (xi & mask) | (yi & ~mask);
+  VF out;
+  std::memcpy(&out, &r, sizeof out);
+  return out;
+}
+
+// Whether every lane of a mask is set.
+template <typename VI>
+inline bool all_set(VI mask) {
+#if defined(__AVX__)
+  if constexpr (sizeof(VI) == 32) return _mm256_movemask_ps(_mm256_castsi256_ps(__m256i(mask))) == 0xff;
+#endif
+  int all = -1;
+  for (std::size_t l = 0; l < sizeof(VI) / 4; ++l) all &= mask[l];
+  return all != 0;
+}
+
 template <typename V>
 inline V load_lanes(const float* p) {
   V v;
@@ -98,52 +123,81 @@ inline void store_lanes(float* p, const V& v) {
   std::memcpy(p, &v, sizeof v);
 }
 
-// Composites the splats items[0..n) (depth order) into 8 consecutive pixels of one row, whose first pixel
-// centre is (x_first, y_centre), with the 3DGS rules; the transmittance and the sums stay in registers.
-// Outputs the final transmittance T and the weighted sums of r, g, b and depth per pixel.
-inline void composite_half_row(const Splat2D* splats, const std::uint32_t* items, std::uint32_t n, float x_first,
-                        float y_centre, float* T_out, float* R_out, float* G_out, float* B_out, float* D_out) {
-  using vf = Lanes<8>::f;
-  using vi = Lanes<8>::i;
-  const vf xs = x_first + vf{0, 1, 2, 3, 4, 5, 6, 7};
-  vf T = vf{} + 1.0f, R{}, G{}, B{}, D{};
-  vi done{};  // -1 where the pixel stopped
-  for (std::uint32_t k = 0; k < n; ++k) {
-    const Splat2D& g = splats[items[k]];
-    const float dy = y_centre - g.v;
-    const vf dx = xs - g.u;
-    const vf power = (-0.5f * g.cc * dy * dy) - (0.5f * g.ca) * dx * dx - (g.cb * dy) * dx;
-    vf a = g.opacity * fast_exp_lanes<8>(power);
-    a = a < kAlphaMax ? a : vf{} + kAlphaMax;
-    const vi valid = ~done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
-    const vf test_T = T * (1.0f - a);
-    const vi stop = valid & (test_T < kTransmittanceMin);
-    const vi add = valid & ~stop;
-    const vf w = add ? a * T : vf{};
-    R += g.r * w;
-    G += g.g * w;
-    B += g.b * w;
-    D += g.depth * w;
-    T = add ? test_T : T;
-    done |= stop;
-    if ((k & 7) == 7) {  // every 8 splats: stop when all 8 pixels have
-      int all = -1;
-      for (int l = 0; l < 8; ++l) all &= done[l];
-      if (all) break;
-    }
-  }
-  store_lanes(T_out, T);
-  store_lanes(R_out, R);
-  store_lanes(G_out, G);
-  store_lanes(B_out, B);
-  store_lanes(D_out, D);
+// Lanes per projection block: one register of floats.
+#if defined(__AVX512F__)
+constexpr int kProjLanes = 16;
+#else
+constexpr int kProjLanes = 8;
+#endif
+constexpr int kPad = 16;  // Gaussian arrays are padded to a multiple of this (>= kProjLanes)
+static_assert(kPad % kProjLanes == 0, "padding covers whole projection blocks");
+
+template <int N>
+inline typename Lanes<N>::f sqrt_lanes(typename Lanes<N>::f x) {
+#if defined(__AVX512F__)
+  if constexpr (N == 16) return _mm512_sqrt_ps(x);
+#endif
+#if defined(__AVX__)
+  if constexpr (N == 8) return _mm256_sqrt_ps(x);
+#endif
+  for (int l = 0; l < N; ++l) x[l] = std::sqrt(x[l]);
+  return x;
 }
 
-// Per-thread scratch, reused across cameras.
+// Pixels are composited in blocks of kBlockW x kBlockH, one register of kBlock lanes (lane l: column l %
+// kBlockW, row l / kBlockW). At the small resolutions the simulator uses a splat covers a few pixels in each
+// direction, so square-ish blocks waste fewer lanes than runs of one row.
+constexpr int kBlockW = 4, kBlockH = 2, kBlock = kBlockW * kBlockH;
+static_assert(kBlock == 8, "one block is one register of 8 floats");
+
+// The compositing state of one block: transmittance, weighted sums, and which pixels have stopped.
+struct BlockState {
+  Lanes<kBlock>::f T, R, G, B, D;
+  Lanes<kBlock>::i done;  // -1 where the pixel stopped (or lies outside the image)
+  bool finished;          // every pixel stopped
+};
+
+// Composites splat g into the block whose pixel centres are (xs[l], ys[l]) with the 3DGS rules.
+inline void composite_step(const Splat2D& g, Lanes<kBlock>::f xs, Lanes<kBlock>::f ys, BlockState& st) {
+  using vf = Lanes<kBlock>::f;
+  using vi = Lanes<kBlock>::i;
+  const vf dy = ys - g.v;
+  const vf dx = xs - g.u;
+  // The dy terms are rounded on their own (the empty asm keeps the compiler from fusing them into the dx
+  // terms), as in a per-row evaluation: the result does not depend on the block's shape.
+  vf dyy = (-0.5f * g.cc) * dy * dy, dyx = g.cb * dy;
+  asm("" : "+x"(dyy), "+x"(dyx));
+  const vf power = dyy - (0.5f * g.ca) * dx * dx - dyx * dx;
+  vf a = g.opacity * fast_exp_lanes<kBlock>(power);
+  a = a < kAlphaMax ? a : vf{} + kAlphaMax;
+  const vf T = st.T;
+  const vi valid = ~st.done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
+  const vf test_T = T * (1.0f - a);
+  const vi stop = valid & (test_T < kTransmittanceMin);
+  const vi add = valid & ~stop;
+  const vf w = bit_select(add, a * T, vf{});
+  st.R += g.r * w;
+  st.G += g.g * w;
+  st.B += g.b * w;
+  st.D += g.depth * w;
+  st.T = bit_select(add, test_T, T);
+  st.done |= stop;
+  st.finished = all_set(st.done);
+}
+
+// A splat's columns of blocks [first, last] in one block row.
+struct SpanRecord {
+  std::uint32_t splat;
+  std::int16_t first, last;
+};
+
+// Per-thread scratch, reused across cameras, so a steady stream of renders allocates nothing.
 struct Scratch {
   std::vector<Splat2D> splats, sorted;
   std::vector<std::uint32_t> keys, order, tmp_keys, tmp_order;
-  std::vector<std::uint32_t> tile_count, tile_offset, tile_items, half_items;
+  std::vector<SpanRecord> records;                // per block row, depth order
+  std::vector<std::uint32_t> row_offset, row_fill;  // [blocks_y + 1], [blocks_y]
+  std::vector<BlockState> state;  // one block row
 };
 
 }  // namespace
@@ -205,7 +259,8 @@ struct SplatRenderer::Impl {
     Eigen::Vector3f o_W;  // camera centre
     float fx, fy, cx, cy, lim_x, lim_y, near, far, W, H;
   };
-  // Projects Gaussians j0 .. j0+15 (arrays are padded to a multiple of 16) and appends the visible ones.
+  // Projects Gaussians j0 .. j0+kProjLanes-1 (arrays are padded to a multiple of kPad) and appends the
+  // visible ones.
   void project_block(std::size_t j0, const CameraConsts& k, std::vector<Splat2D>& out) const;
 
   void render_one(const PinholeCamera& cam, const Eigen::Isometry3d& T_WC, const RenderOptions& opt, Scratch& s,
@@ -213,8 +268,9 @@ struct SplatRenderer::Impl {
 };
 
 void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, std::vector<Splat2D>& out) const {
-  using vf = Lanes<16>::f;
-  using vi = Lanes<16>::i;
+  constexpr int N = kProjLanes;
+  using vf = Lanes<N>::f;
+  using vi = Lanes<N>::i;
   const auto L = [j0](const std::vector<float>& v) { return load_lanes<vf>(v.data() + j0); };
   const auto clampv = [](vf x, float lo, float hi) {
     x = x < lo ? vf{} + lo : x;
@@ -232,7 +288,7 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, s
   vi valid = (q > 0.0f) & (z >= k.near) & (z <= k.far);
   {
     int any = 0;
-    for (int l = 0; l < 16; ++l) any |= valid[l];
+    for (int l = 0; l < N; ++l) any |= valid[l];
     if (!any) return;
   }
   const vf iz = 1.0f / (valid ? z : vf{} + 1.0f);
@@ -257,17 +313,14 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, s
   valid &= det > 0.0f;
   // Exact extents of the support along u and v; pixel x (centre x + 0.5) is reachable when
   // |x + 0.5 - u| <= rx. Clamped in float before any conversion.
-  vf rx, ry;
-  for (int l = 0; l < 16; ++l) {
-    rx[l] = std::sqrt(std::max(0.0f, q[l] * c00[l]));
-    ry[l] = std::sqrt(std::max(0.0f, q[l] * c11[l]));
-  }
+  const vf qc00 = q * c00, qc11 = q * c11;
+  const vf rx = sqrt_lanes<N>(qc00 > 0.0f ? qc00 : vf{}), ry = sqrt_lanes<N>(qc11 > 0.0f ? qc11 : vf{});
   const vf x0 = clampv(-floorv(clampv(-(u - rx - 0.5f), -k.W - 1, k.W + 1)), 0.0f, k.W);
   const vf x1 = clampv(floorv(clampv(u + rx - 0.5f, -2.0f, k.W + 1)) + 1.0f, 0.0f, k.W);
   const vf y0 = clampv(-floorv(clampv(-(v - ry - 0.5f), -k.H - 1, k.H + 1)), 0.0f, k.H);
   const vf y1 = clampv(floorv(clampv(v + ry - 0.5f, -2.0f, k.H + 1)) + 1.0f, 0.0f, k.H);
   valid &= (x0 < x1) & (y0 < y1);
-  for (int l = 0; l < 16; ++l) {
+  for (int l = 0; l < N; ++l) {
     if (!valid[l]) continue;
     const std::size_t j = j0 + l;
     Splat2D g;
@@ -277,6 +330,8 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, s
     g.ca = c11[l] * idet;
     g.cb = -c01[l] * idet;
     g.cc = c00[l] * idet;
+    g.q = q[l];
+    g.inv_ca = 1.0f / g.ca;
     g.opacity = opacity[j];
     g.depth = z[l];
     if (sh_degree == 0) {
@@ -317,9 +372,9 @@ SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_uniqu
     }
     std::stable_sort(idx.begin(), idx.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b]; });
   }
-  // Arrays padded to a multiple of 16 for the 16-lane projection; padding is never drawn (qmax < 0).
+  // Arrays padded to a multiple of kPad for the projection blocks; padding is never drawn (qmax < 0).
   m.count = n;
-  const std::size_t n_pad = (n + 15) / 16 * 16;
+  const std::size_t n_pad = (n + kPad - 1) / kPad * kPad;
   auto resize = [n_pad](auto&... v) { (v.resize(n_pad, 0.0f), ...); };
   resize(m.px, m.py, m.pz, m.s00, m.s01, m.s02, m.s11, m.s12, m.s22, m.opacity, m.cr, m.cg, m.cb);
   m.qmax.assign(n_pad, -1.0f);
@@ -411,7 +466,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     for (const auto& pl : planes) outside = outside || pl.dot(pc) < -r;
     if (outside) continue;
     const std::size_t j1 = std::min(n, (c + 1) * std::size_t(kChunk));
-    for (std::size_t j0 = c * kChunk; j0 < j1; j0 += 16) project_block(j0, cam_consts, s.splats);
+    for (std::size_t j0 = c * kChunk; j0 < j1; j0 += kProjLanes) project_block(j0, cam_consts, s.splats);
   }
 
   // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
@@ -425,12 +480,18 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     std::memcpy(&s.keys[i], &s.splats[i].depth, 4);
     s.order[i] = std::uint32_t(i);
   }
-  for (int shift = 0; shift < 32; shift += 11) {
-    std::uint32_t count[2049] = {0};
-    for (std::size_t i = 0; i < m; ++i) ++count[((s.keys[i] >> shift) & 2047u) + 1];
-    for (int b = 0; b < 2048; ++b) count[b + 1] += count[b];
+  // The three digits' histograms in one pass; a digit that all keys share is skipped (order kept).
+  static_assert(3 * 11 >= 32, "three 11-bit digits cover the key");
+  std::array<std::array<std::uint32_t, 2049>, 3> count{};
+  for (std::size_t i = 0; i < m; ++i)
+    for (int d = 0; d < 3; ++d) ++count[d][((s.keys[i] >> (11 * d)) & 2047u) + 1];
+  for (int d = 0; d < 3; ++d) {
+    const int shift = 11 * d;
+    if (m == 0 || count[d][((s.keys[0] >> shift) & 2047u) + 1] == m) continue;
+    std::uint32_t* c = count[d].data();
+    for (int b = 0; b < 2048; ++b) c[b + 1] += c[b];
     for (std::size_t i = 0; i < m; ++i) {
-      const std::uint32_t dst = count[(s.keys[i] >> shift) & 2047u]++;
+      const std::uint32_t dst = c[(s.keys[i] >> shift) & 2047u]++;
       s.tmp_keys[dst] = s.keys[i];
       s.tmp_order[dst] = s.order[i];
     }
@@ -442,68 +503,114 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   s.sorted.resize(m);
   for (std::size_t k = 0; k < m; ++k) s.sorted[k] = s.splats[s.order[k]];
 
-  // 3. Tile binning: walking the splats in depth order fills each tile's list already sorted front to back.
-  const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile, num_tiles = tiles_x * tiles_y;
-  s.tile_count.assign(num_tiles + 1, 0);
-  for (std::size_t i = 0; i < m; ++i) {
-    const Splat2D& g = s.sorted[i];
-    for (int ty = g.y0 / kTile; ty <= (g.y1 - 1) / kTile; ++ty)
-      for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx) ++s.tile_count[ty * tiles_x + tx + 1];
+  // 3. Binning. Each splat gets one record per block row that its exact 1/255 support reaches (not its
+  // bounding rectangle): the range of block columns its rows' spans cover. Records are written in depth order
+  // into per-block-row lists sized beforehand from the rectangles, so every list is front to back.
+  const int blocks_x = (W + kBlockW - 1) / kBlockW, blocks_y = (H + kBlockH - 1) / kBlockH;
+  s.row_offset.assign(blocks_y + 1, 0);
+  for (std::size_t k = 0; k < m; ++k) {  // the rectangle's block rows, as a difference array
+    const Splat2D& g = s.sorted[k];
+    ++s.row_offset[g.y0 / kBlockH];
+    --s.row_offset[(g.y1 - 1) / kBlockH + 1];
   }
-  s.tile_offset.resize(num_tiles + 1);
-  s.tile_offset[0] = 0;
-  for (int t = 0; t < num_tiles; ++t) s.tile_offset[t + 1] = s.tile_offset[t] + s.tile_count[t + 1];
-  s.tile_items.resize(s.tile_offset[num_tiles]);
-  for (int t = 0; t < num_tiles; ++t) s.tile_count[t] = s.tile_offset[t];
-  for (std::size_t i = 0; i < m; ++i) {
-    const Splat2D& g = s.sorted[i];
-    for (int ty = g.y0 / kTile; ty <= (g.y1 - 1) / kTile; ++ty)
-      for (int tx = g.x0 / kTile; tx <= (g.x1 - 1) / kTile; ++tx)
-        s.tile_items[s.tile_count[ty * tiles_x + tx]++] = std::uint32_t(i);
+  {
+    std::int64_t covering = 0, start = 0;  // splats whose rectangle covers the row; the row's first record
+    for (int r = 0; r <= blocks_y; ++r) {
+      covering += std::int32_t(s.row_offset[r]);
+      s.row_offset[r] = std::uint32_t(start);
+      start += covering;
+    }
+  }
+  s.records.resize(s.row_offset[blocks_y] + 1);  // + 1: the last record is written before it is counted
+  s.row_fill.assign(s.row_offset.begin(), s.row_offset.end() - 1);
+  // Widens each row's span by a hundredth of a pixel so that rounding in the span never drops a pixel that the
+  // alpha test would keep (extra pixels are harmless: the alpha test rejects them).
+  constexpr float kSpanMargin = 0.01f;
+  using vf = Lanes<kBlock>::f;
+  using vi = Lanes<kBlock>::i;
+  const auto floorv = [](vf x) {  // for |x| < 2^31
+    vi i = __builtin_convertvector(x, vi);
+    i += (__builtin_convertvector(i, vf) > x);
+    return i;
+  };
+  const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
+  // Lanes (2i, 2i+1) of the row vector are block row i: the union of their spans is one shuffle away.
+  static_assert(kBlockH == 2 && kBlockW == 4, "the span union below assumes 4 x 2 blocks");
+  const vi swap_rows = {1, 0, 3, 2, 5, 4, 7, 6};
+  for (std::size_t k = 0; k < m; ++k) {
+    const Splat2D& g = s.sorted[k];
+    const float det_conic = g.ca * g.cc - g.cb * g.cb;
+    // Eight rows (four block rows) at a time, from the even row at or above y0: row y's pixel centres inside
+    // the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
+    for (int y_base = g.y0 & ~1; y_base < g.y1; y_base += kBlock) {
+      const vf ys = (float(y_base) + 0.5f) + lane_index;
+      const vf dy = ys - g.v;
+      const vf disc = g.ca * g.q - det_conic * dy * dy;
+      const vf half = sqrt_lanes<kBlock>(disc > 0.0f ? disc : vf{}) * g.inv_ca;
+      const vf mid = g.u - g.cb * dy * g.inv_ca - 0.5f;
+      vf lo = mid - half - kSpanMargin, hi = mid + half + kSpanMargin;
+      lo = lo < 0.0f ? vf{} : (lo > float(W) ? vf{} + float(W) : lo);
+      hi = hi < -1.0f ? vf{} - 1.0f : (hi > float(W - 1) ? vf{} + float(W - 1) : hi);
+      const vi empty = (disc < 0.0f) | (ys < float(g.y0)) | (ys > float(g.y1));
+      vi a = -floorv(-lo), b = floorv(hi);
+      a = empty ? vi{} + W : a;
+      b = empty ? vi{} - 1 : b;
+      a = a < __builtin_shuffle(a, swap_rows) ? a : __builtin_shuffle(a, swap_rows);
+      b = b > __builtin_shuffle(b, swap_rows) ? b : __builtin_shuffle(b, swap_rows);
+      const vi ba = a >> 2, bb = b >> 2;  // block columns (kBlockW = 4; b >= -1 and -1 >> 2 = -1)
+      for (int r = 0; r < kBlock / 2 && y_base + 2 * r < g.y1; ++r) {
+        const int row = (y_base >> 1) + r;
+        SpanRecord& rec = s.records[s.row_fill[row]];
+        rec.splat = std::uint32_t(k);
+        rec.first = std::int16_t(ba[2 * r]);
+        rec.last = std::int16_t(bb[2 * r]);
+        s.row_fill[row] += ba[2 * r] <= bb[2 * r];  // kept only if the span is not empty
+      }
+    }
   }
 
-  // 4. Front-to-back compositing, tile by tile. Each tile's depth-ordered list is split into one list per
-  // half row (8 pixels), and each half row is composited with its transmittance and sums in registers: every
-  // pixel sees its splats in depth order under the 3DGS rules, exactly the per-pixel loop, 8 pixels at a time.
+  // 4. Per block row, splat by splat in depth order: each record composites its splat into the blocks it
+  // covers, whose transmittance and sums stay in memory (a block row's state fits in the L1 cache), and blocks
+  // whose pixels have all stopped are skipped. Every pixel sees its splats in depth order under the 3DGS rules,
+  // exactly the per-pixel loop, kBlock pixels at a time.
+  const vf lane_x = {0, 1, 2, 3, 0, 1, 2, 3}, lane_y = {0, 0, 0, 0, 1, 1, 1, 1};
   const Eigen::Vector3f bg = opt.background;
-  constexpr int kHalves = 2 * kTile;  // half rows per tile
-  for (int ty = 0; ty < tiles_y; ++ty) {
-    for (int tx = 0; tx < tiles_x; ++tx) {
-      const int px0 = tx * kTile, py0 = ty * kTile;
-      const int pw = std::min(kTile, W - px0), ph = std::min(kTile, H - py0);
-      const int tile = ty * tiles_x + tx;
-      const std::uint32_t i0 = s.tile_offset[tile], i1 = s.tile_offset[tile + 1];
-      // Half-row lists, filled in one pass into fixed-capacity buckets (a tile's list length bounds each);
-      // walking the tile's list in order keeps every bucket in depth order.
-      const std::uint32_t cap = i1 - i0;
-      s.half_items.resize(std::size_t(kHalves) * cap);
-      std::uint32_t* const buckets = s.half_items.data();
-      std::uint32_t hr_count[kHalves] = {0};
-      for (std::uint32_t it = i0; it < i1; ++it) {
-        const std::uint32_t idx = s.tile_items[it];
-        const Splat2D& g = s.sorted[idx];
-        const int h0 = (std::max<int>(g.x0, px0) - px0) / 8, h1 = (std::min<int>(g.x1, px0 + pw) - 1 - px0) / 8;
-        const int y0 = std::max<int>(g.y0, py0) - py0, y1 = std::min<int>(g.y1, py0 + ph) - py0;
-        for (int y = y0; y < y1; ++y)
-          for (int h = 2 * y + h0; h <= 2 * y + h1; ++h) buckets[std::size_t(h) * cap + hr_count[h]++] = idx;
+  s.state.resize(blocks_x);
+  for (int by = 0; by < blocks_y; ++by) {
+    const float y0 = float(by * kBlockH);
+    const vf ys = (y0 + 0.5f) + lane_y;
+    for (int bx = 0; bx < blocks_x; ++bx) {
+      BlockState& st = s.state[bx];
+      const vf xs = (float(bx * kBlockW) + 0.5f) + lane_x;
+      st.T = vf{} + 1.0f;
+      st.R = st.G = st.B = st.D = vf{};
+      st.done = (xs > float(W)) | (ys > float(H));  // pixels outside the image never composite
+      st.finished = false;
+    }
+    const SpanRecord* rec1 = s.records.data() + s.row_fill[by];
+    for (const SpanRecord* r = s.records.data() + s.row_offset[by]; r != rec1; ++r) {
+      const Splat2D& g = s.sorted[r->splat];
+      for (int bx = r->first; bx <= r->last; ++bx) {
+        BlockState& st = s.state[bx];
+        if (st.finished) continue;
+        composite_step(g, (float(bx * kBlockW) + 0.5f) + lane_x, ys, st);
       }
-      for (int hr = 0; hr < kHalves; ++hr) {
-        const int ry = hr / 2, hx0 = 8 * (hr % 2);
-        if (ry >= ph || hx0 >= pw) continue;
-        float Tf[8], R[8], G[8], B[8], D[8];
-        composite_half_row(s.sorted.data(), buckets + std::size_t(hr) * cap, hr_count[hr],
-                           float(px0 + hx0) + 0.5f, float(py0 + ry) + 0.5f, Tf, R, G, B, D);
-        for (int x = 0; x < std::min(8, pw - hx0); ++x) {
-          const std::size_t p = std::size_t(py0 + ry) * W + (px0 + hx0 + x);
-          if (rgb) {
-            rgb[3 * p + 0] = R[x] + Tf[x] * bg.x();
-            rgb[3 * p + 1] = G[x] + Tf[x] * bg.y();
-            rgb[3 * p + 2] = B[x] + Tf[x] * bg.z();
-          }
-          const float acc = 1.0f - Tf[x];
-          if (depth) depth[p] = acc > 0.0f ? D[x] / acc : 0.0f;
-          if (alpha) alpha[p] = acc;
+    }
+    for (int bx = 0; bx < blocks_x; ++bx) {
+      const BlockState& st = s.state[bx];
+      for (int l = 0; l < kBlock; ++l) {
+        const int x = bx * kBlockW + l % kBlockW, y = by * kBlockH + l / kBlockW;
+        if (x >= W || y >= H) continue;
+        const std::size_t p = std::size_t(y) * W + x;
+        const float Tf = st.T[l];
+        if (rgb) {
+          rgb[3 * p + 0] = st.R[l] + Tf * bg.x();
+          rgb[3 * p + 1] = st.G[l] + Tf * bg.y();
+          rgb[3 * p + 2] = st.B[l] + Tf * bg.z();
         }
+        const float acc = 1.0f - Tf;
+        if (depth) depth[p] = acc > 0.0f ? st.D[l] / acc : 0.0f;
+        if (alpha) alpha[p] = acc;
       }
     }
   }
@@ -526,8 +633,7 @@ void SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen:
   const int n = int(T_WC.size());
 #pragma omp parallel num_threads(std::max(1, std::min(threads, n)))
   {
-    // Per-thread scratch kept across calls (OpenMP reuses its threads), so a steady stream of renders
-    // allocates nothing.
+    // Per-thread scratch kept across calls (OpenMP reuses its threads).
     static thread_local Scratch scratch;
 #pragma omp for schedule(dynamic, 1)
     for (int i = 0; i < n; ++i) {

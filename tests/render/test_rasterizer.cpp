@@ -1,4 +1,4 @@
-// The tiled rasterizer against a brute-force oracle and against closed forms.
+// The rasterizer against a brute-force oracle and against closed forms.
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -108,8 +108,12 @@ float max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
 
 }  // namespace
 
-TEST_CASE("tiled rasterizer matches the brute-force oracle on random scenes", "[rasterizer]") {
-  const PinholeCamera cam = PinholeCamera::paper_drone(80, 45);  // 5x3 tiles, partial last row and column
+TEST_CASE("rasterizer matches the brute-force oracle on random scenes", "[rasterizer]") {
+  // Image sizes that fill 4x2-pixel blocks exactly, leave a partial last block row (odd height) and a partial
+  // last block column, and one smaller than a block.
+  const auto [width, height] = GENERATE(std::pair{80, 45}, std::pair{61, 37}, std::pair{3, 1});
+  const PinholeCamera cam = PinholeCamera::paper_drone(width, height);
+  INFO("image " << width << "x" << height);
   for (int degree = 0; degree <= 3; ++degree) {
     const GaussianCloud cloud = random_cloud(400, degree, 7u + degree);
     const SplatRenderer renderer(cloud);
@@ -127,7 +131,7 @@ TEST_CASE("tiled rasterizer matches the brute-force oracle on random scenes", "[
       if (oracle.alpha[p] > 0.05f) dmax = std::max(dmax, std::abs(tiled.depth[p] - oracle.depth[p]));
     CHECK(dmax < 5e-3f);
     // The scene is not trivially empty.
-    CHECK(*std::max_element(oracle.alpha.begin(), oracle.alpha.end()) > 0.9f);
+    if (width > 8) CHECK(*std::max_element(oracle.alpha.begin(), oracle.alpha.end()) > 0.9f);
   }
 }
 
