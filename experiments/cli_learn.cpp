@@ -62,6 +62,11 @@ void register_train(CLI::App& app) {
       std::printf("validation (%d drones, seed %llu; %s): best %d/%d at epoch %d -> %s\n", cfg.validation_num_envs,
                   (unsigned long long)cfg.validation_seed, fmt_duration(s.validation_seconds).c_str(),
                   s.best_val_successes, s.best_val_drones, s.best_val_epoch, s.best_val_checkpoint.c_str());
+    if (s.epochs_run > 0) {
+      const std::string table = stage_breakdown(s);
+      write_text_atomic(out + "/stages.md", "# Where the training time went\n\n" + table);
+      std::printf("\ntime per stage (%s/stages.md):\n%s", out.c_str(), table.c_str());
+    }
   });
 }
 

@@ -32,17 +32,43 @@ using learn::TrainConfig;
 // New columns go at the end, so readers by column index (reward_curve, scripts/*.sh) keep working. diverged:
 // envs reset this epoch because their state diverged (NaN/Inf or over max_speed); nonfinite_rewards: NaN/Inf
 // rewards this epoch (learn/shac.h EpochStats).
+// The *_s columns after nonfinite_rewards are the epoch's seconds per stage (learn::StageSeconds); like
+// seconds and fps (columns 15, 16) they are wall-clock and differ between identical runs.
 const char* const kMetricsCsvHeader =
     "epoch,mean_return,mean_length,success_rate,episodes,mean_step_reward,actor_loss,critic_loss,cenet_loss,"
-    "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps,diverged,diverged_total,nonfinite_rewards";
+    "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps,diverged,diverged_total,nonfinite_rewards,"
+    "render_s,encoder_s,dynamics_s,collision_s,env_other_s,policy_s,actor_backward_s,critic_s,cenet_s";
 
 std::string metrics_csv_row(const EpochStats& s) {
-  char b[512];
-  std::snprintf(b, sizeof b, "%d,%.6g,%.6g,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%.6g,%.4f,%.1f,%d,%d,%d",
+  const learn::StageSeconds& t = s.stages;
+  char b[768];
+  std::snprintf(b, sizeof b,
+                "%d,%.6g,%.6g,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%.6g,%.4f,%.1f,%d,%d,%d,"
+                "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f",
                 s.epoch, s.mean_return, s.mean_length, s.success_rate, s.episodes, s.mean_step_reward, s.actor_loss,
                 s.critic_loss, s.cenet_loss, s.cenet_recon, s.cenet_kl, s.grad_norm, int(s.skipped), s.lr, s.seconds,
-                s.fps, s.diverged, s.diverged_total, s.nonfinite_rewards);
+                s.fps, s.diverged, s.diverged_total, s.nonfinite_rewards, t.render, t.encoder, t.dynamics, t.collision,
+                t.env_other, t.policy, t.actor_backward, t.critic, t.cenet);
   return b;
+}
+
+std::string stage_breakdown(const TrainSummary& s) {
+  const learn::StageSeconds& t = s.stages;
+  const double total = s.seconds + s.validation_seconds;
+  const std::pair<const char*, double> rows[] = {
+      {"rendering", t.render},          {"visual encoder", t.encoder},  {"dynamics", t.dynamics},
+      {"collision checks", t.collision}, {"rest of env step", t.env_other}, {"policy, CENet, targets", t.policy},
+      {"actor backward", t.actor_backward}, {"critic", t.critic},        {"CENet update", t.cenet},
+      {"checkpoints", s.checkpoint_seconds}, {"validation", s.validation_seconds},
+      {"other", std::max(0.0, s.seconds - t.sum() - s.checkpoint_seconds)}};
+  std::string out = "| stage | seconds | share |\n|---|---:|---:|\n";
+  char line[160];
+  for (const auto& [name, sec] : rows) {
+    std::snprintf(line, sizeof line, "| %s | %.1f | %.1f %% |\n", name, sec, total > 0 ? 100.0 * sec / total : 0.0);
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "| **total** (%d epochs) | %.1f | 100 %% |\n", s.epochs_run, total);
+  return out + line;
 }
 
 namespace {
@@ -125,7 +151,9 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
     metrics << metrics_csv_row(st) << "\n";
     metrics.flush();
     sum.seconds += st.seconds;
+    sum.stages += st.stages;
     ++sum.epochs_run;
+    const auto t_save = std::chrono::steady_clock::now();
     sum.final_mean_return = st.mean_return;
     sum.final_success_rate = st.success_rate;
     if (st.skipped)
@@ -150,6 +178,9 @@ TrainSummary train_epochs(ShacTrainer& trainer, int until, const std::string& ou
         trainer.save(ckpt + "/epoch_" + std::to_string(st.epoch) + ".pt");
       trainer.save(ckpt + "/last.pt");
     }
+    const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_save).count();
+    sum.checkpoint_seconds += save_s;
+    sum.seconds += save_s;
     if (validate && (st.epoch % cfg.validation_interval == 0 || st.epoch == until)) {
       const auto t0 = std::chrono::steady_clock::now();
       EvalOptions vo;

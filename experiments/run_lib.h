@@ -46,7 +46,9 @@ struct TrainSummary {
                                    // NaN when no episode finished
   double final_mean_return = 0.0;  // at the last epoch (NaN when no episode finished)
   double final_success_rate = 0.0;
-  double seconds = 0.0;            // wall time of the epochs
+  double seconds = 0.0;            // wall time of the epochs, their checkpoints included
+  learn::StageSeconds stages;      // summed over the epochs
+  double checkpoint_seconds = 0.0;  // writing checkpoints (in `seconds`)
   std::string best_checkpoint;     // "" when none was written
   // Validation (TrainConfig validation.interval > 0): checkpoints/best_val.pt, the policy with the most successes
   // on the validation starts (then the higher mean return), "" when none; its epoch and result.
@@ -56,6 +58,9 @@ struct TrainSummary {
   std::string final_checkpoint;
   std::string metrics_csv;
 };
+
+// Where the training time went (a Markdown table: stage, seconds, share of training + validation).
+std::string stage_breakdown(const TrainSummary& summary);
 
 // Runs epochs until trainer.epoch() == until_epoch: appends a row per epoch to <out_dir>/metrics.csv (which must
 // exist with its header), saves checkpoints under <out_dir>/checkpoints as the options say, shows the progress

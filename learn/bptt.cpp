@@ -83,6 +83,7 @@ torch::Tensor BpttTrainer::act_eval(const sim::Observation& obs, torch::Tensor& 
 
 EpochStats BpttTrainer::train_epoch() {
   const double t0 = now_s();
+  const EnvStageClock env_clock(env_);
   const int T = cfg_.horizon;
   const int64_t N = env_.num_envs();
   const double gamma = cfg_.gamma;
@@ -213,6 +214,7 @@ EpochStats BpttTrainer::train_epoch() {
   st.lr = cfg_.lr_at(cfg_.actor_lr, epoch_ - 1);
   st.mean_step_reward = reward_sum / double(T * N);
   faults.report(&st, &diverged_total_, &nonfinite_rewards_total_);
+  env_clock.add_to(&st.stages);
   st.seconds = now_s() - t0;
   st.fps = double(T * N) / std::max(1e-9, st.seconds);
   return st;

@@ -127,6 +127,7 @@ torch::Tensor PpoTrainer::log_prob(const torch::Tensor& x, const torch::Tensor& 
 
 PpoStats PpoTrainer::train_iteration() {
   const double t0 = now_s();
+  const EnvStageClock env_clock(env_);
   const int T = tc_.horizon;
   const int64_t N = env_.num_envs();
   const double gamma = tc_.gamma, lam = tc_.lambda;
@@ -324,6 +325,7 @@ PpoStats PpoTrainer::train_iteration() {
   st.lr = tc_.lr_at(tc_.actor_lr, iteration_ - 1);
   st.mean_step_reward = reward_sum / double(T * N);
   faults.report(&st, &diverged_total_, &nonfinite_rewards_total_);
+  env_clock.add_to(&st.stages);
   st.seconds = now_s() - t0;
   st.fps = double(T * N) / std::max(1e-9, st.seconds);
   return ps;

@@ -62,6 +62,46 @@ double mean_of(const std::deque<double>& d) {
 
 }  // namespace
 
+StageSeconds& StageSeconds::operator+=(const StageSeconds& o) {
+  render += o.render;
+  dynamics += o.dynamics;
+  collision += o.collision;
+  env_other += o.env_other;
+  encoder += o.encoder;
+  policy += o.policy;
+  actor_backward += o.actor_backward;
+  critic += o.critic;
+  cenet += o.cenet;
+  return *this;
+}
+
+namespace {
+const sim::StepTimings kNoTimings;
+const sim::StepTimings& timings_of(TrainEnv& env) { return env.nav() ? env.nav()->timings() : kNoTimings; }
+}  // namespace
+
+EnvStageClock::EnvStageClock(TrainEnv& env) : env_(env) {
+  const sim::StepTimings& t = timings_of(env_);
+  render_ = t.render_s;
+  dynamics_ = t.dynamics_s;
+  collision_ = t.collision_s;
+  other_ = t.other_s;
+}
+
+void EnvStageClock::add_to(StageSeconds* out) const {
+  const sim::StepTimings& t = timings_of(env_);
+  out->render += t.render_s - render_;
+  out->dynamics += t.dynamics_s - dynamics_;
+  out->collision += t.collision_s - collision_;
+  out->env_other += t.other_s - other_;
+}
+
+double EnvStageClock::env_seconds() const {
+  StageSeconds s;
+  add_to(&s);
+  return s.sum();
+}
+
 void FaultCounter::add(const sim::StepResult& step, const torch::Tensor& reward) {
   for (const sim::EpisodeSummary& s : step.finished) {
     if (s.reason == sim::Termination::kNonFinite) ++nonfinite_state;
@@ -175,6 +215,8 @@ void ShacTrainer::set_env(TrainEnv& env, int schedule_epochs) {
 
 EpochStats ShacTrainer::train_epoch() {
   const double t0 = now_s();
+  const EnvStageClock env_clock(*env_);
+  double encoder_s = 0.0;
   const int T = cfg_.horizon;
   const int64_t N = env_->num_envs();
   const double gamma = cfg_.gamma;
@@ -182,6 +224,7 @@ EpochStats ShacTrainer::train_epoch() {
 
   if (!started_) {
     cur_ = in_.view(env_->reset());
+    sim::ScopedTimer enc(&encoder_s);
     torch::Tensor f = step_features(cur_, &e_cur_);
     hist_ = push(new_history(N), f);
     lpf_prev_ = torch::zeros({N, 4});
@@ -235,12 +278,14 @@ EpochStats ShacTrainer::train_epoch() {
     rms_critic_->update(xc);
 
     torch::Tensor e_next;
+    sim::ScopedTimer enc(&encoder_s);
     const torch::Tensor f_next = step_features(res.next, &e_next);
     torch::Tensor e_final = e_next;
     if (any_done && res.final.rgb.defined() && visual_->features) {
       const torch::Tensor idx = done.nonzero().squeeze(1);
       e_final = e_next.index_copy(0, idx, visual_->forward(res.final.rgb.index_select(0, idx)));
     }
+    enc.stop();
     const torch::Tensor f_final = torch::cat({res.final.obs.detach().to(torch::kFloat), e_final.detach()}, 1);
     const torch::Tensor hist_final = push(hist_, f_final);
     const torch::Tensor z_final = latent(hist_final);
@@ -288,6 +333,15 @@ EpochStats ShacTrainer::train_epoch() {
   }
 
   EpochStats st;
+  env_clock.add_to(&st.stages);
+  st.stages.encoder = encoder_s;
+  double t_stage = now_s();
+  st.stages.policy = std::max(0.0, t_stage - t0 - env_clock.env_seconds() - encoder_s);
+  const auto lap = [&t_stage](double* slot) {
+    const double t = now_s();
+    *slot = t - t_stage;
+    t_stage = t;
+  };
   // ---- actor (paper eq. 2), through the simulator
   loss = loss / double(T * N);
   st.actor_loss = loss.item<double>();
@@ -308,6 +362,7 @@ EpochStats ShacTrainer::train_epoch() {
     ++skipped_;
   }
   loss = torch::Tensor();
+  lap(&st.stages.actor_backward);
 
   // ---- critic: TD(lambda) targets (reference §11.2)
   const torch::Tensor rew = torch::stack(rew_buf), nv = torch::stack(nv_buf);
@@ -355,6 +410,7 @@ EpochStats ShacTrainer::train_epoch() {
     for (const auto& p : critic_->named_parameters(true))
       tp[p.key()].mul_(cfg_.target_alpha).add_(p.value(), 1.0 - cfg_.target_alpha);
   }
+  lap(&st.stages.critic);
 
   // ---- CENet
   if (cfg_.cenet_enabled && cfg_.cenet_iterations > 0) {
@@ -372,6 +428,7 @@ EpochStats ShacTrainer::train_epoch() {
       }
     }
   }
+  lap(&st.stages.cenet);
 
   ++epoch_;
   st.epoch = epoch_;

@@ -30,6 +30,34 @@
 
 namespace gradnav::learn {
 
+// Where an epoch's wall time goes, seconds. The env stages are sim/step_timer.h's; the rest are the trainer's own.
+// BPTT and PPO fill the env stages only.
+struct StageSeconds {
+  double render = 0, dynamics = 0, collision = 0, env_other = 0;  // inside env.step (and reset)
+  double encoder = 0;         // visual encoder forward on each step's images
+  double policy = 0;          // the rest of the rollout: actor and CENet forward, target values, bookkeeping
+  double actor_backward = 0;  // backward through the T simulator steps, clipping, optimizer step
+  double critic = 0;          // TD(lambda) targets and the critic minibatch updates
+  double cenet = 0;           // the CENet update
+  double sum() const {
+    return render + dynamics + collision + env_other + encoder + policy + actor_backward + critic + cenet;
+  }
+  StageSeconds& operator+=(const StageSeconds& o);
+};
+
+// Measures the env stages of a stretch of training from the env's own step timings (nothing for an env
+// without them).
+class EnvStageClock {
+ public:
+  explicit EnvStageClock(TrainEnv& env);
+  void add_to(StageSeconds* out) const;  // the env stages since construction
+  double env_seconds() const;             // their sum
+
+ private:
+  TrainEnv& env_;
+  double render_, dynamics_, collision_, other_;
+};
+
 struct EpochStats {
   int epoch = 0;                 // 1-based after the epoch
   double actor_loss = 0, critic_loss = 0, cenet_loss = 0, cenet_recon = 0, cenet_kl = 0;
@@ -42,6 +70,7 @@ struct EpochStats {
   int episodes = 0;              // finished so far
   double lr = 0;                 // actor lr this epoch
   double seconds = 0;            // wall time of the epoch
+  StageSeconds stages;           // where it went
   double fps = 0;                // env steps (N x T) per second
   double mean_step_reward = 0;   // this epoch's rollout
   // Numerical faults of this epoch's rollout. A diverged env -- its state became NaN/Inf or faster than the env's

@@ -25,14 +25,15 @@ mkdir -p "$TMP/src" && (cd "$TMP" && find . -maxdepth 1 ! -name . ! -name src -e
 cmake -S "$TMP/src" -B "$TMP/build" -G Ninja -DCMAKE_BUILD_TYPE=Release ${GRADNAV_CMAKE_ARGS:-} >/dev/null
 ninja -C "$TMP/build" -j "${GRADNAV_JOBS:-2}" bench_render >/dev/null
 echo "[bench_render_vs] building this checkout ($(git rev-parse --short HEAD)$(git diff --quiet HEAD -- render experiments || echo ', with uncommitted changes'))"
-bash scripts/build.sh >/dev/null
+cmake -S . -B "${GRADNAV_BUILD_DIR:-build}" -G Ninja -DCMAKE_BUILD_TYPE=Release ${GRADNAV_CMAKE_ARGS:-} >/dev/null
+ninja -C "${GRADNAV_BUILD_DIR:-build}" -j "${GRADNAV_JOBS:-2}" bench_render >/dev/null
 
 # Both read the same scene files (the default scene is synthesized once, by whichever runs first).
 for r in $(seq 1 "$ROUNDS"); do
   echo "[bench_render_vs] round $r/$ROUNDS: base"
   "$TMP/build/experiments/bench_render" "$@" >"$OUT/base_$r.md"
   echo "[bench_render_vs] round $r/$ROUNDS: new"
-  build/experiments/bench_render "$@" >"$OUT/new_$r.md"
+  "${GRADNAV_BUILD_DIR:-build}/experiments/bench_render" "$@" >"$OUT/new_$r.md"
 done
 
 # Table rows look like "| case | ms | frames/s | CPU ms |"; the case is the first cell, the wall ms the second.

@@ -67,7 +67,7 @@ hover: {num_envs: 64, episode_length: 60, seed: 5}
 YAML
     for run in a b; do
       OMP_NUM_THREADS=$t "$BIN" train --config "$tmp/hover_t$t.yaml" --epochs 8 -q -o "$tmp/train_t${t}_$run" >/dev/null
-      cut -d, -f1-14,17- "$tmp/train_t${t}_$run/metrics.csv" > "$tmp/metrics_t${t}_$run.csv"
+      cut -d, -f1-14,17-19 "$tmp/train_t${t}_$run/metrics.csv" > "$tmp/metrics_t${t}_$run.csv"
     done
     same "train metrics (8 epochs), $t thread(s)" "$tmp/metrics_t${t}_a.csv" "$tmp/metrics_t${t}_b.csv"
     train_outs+=("$tmp/metrics_t${t}_a.csv")

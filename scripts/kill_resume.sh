@@ -89,7 +89,7 @@ args=(-o "$run")
 train "${args[@]}" > "$tmp/out_final.txt"
 echo "[kill_resume] $survived kills (SIGKILL) survived; epochs reached at each kill: ${resumed_at[*]}"
 
-strip() { cut -d, -f1-14,17- "$1"; }  # drop seconds, fps (columns 15, 16)
+strip() { cut -d, -f1-14,17-19 "$1"; }  # drop seconds, fps (columns 15, 16) and the stage seconds (20-)
 if cmp -s <(strip "$tmp/ref/metrics.csv") <(strip "$run/metrics.csv"); then
   echo "[kill_resume] metrics.csv ($(($(wc -l < "$run/metrics.csv") - 1)) epochs) identical to the uninterrupted run"
 else

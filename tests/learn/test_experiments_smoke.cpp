@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -176,6 +177,41 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
   CHECK(r[1][2] == "3");  // validation.num_envs drones, from --set
   CHECK(fs::exists(run / "checkpoints" / "best_val.pt"));
   CHECK(fs::exists(run / "policy_best_val.pt"));
+  // Each metrics row says where the epoch's time went: the stage seconds are non-negative, rendering and the
+  // actor's backward pass took time, and the stages add up to no more than the epoch.
+  {
+    std::ifstream f(run / "metrics.csv");
+    std::string line;
+    std::getline(f, line);
+    const std::vector<std::string> header = csv_cells(line);
+    const auto col = [&](const std::string& name) {
+      const auto it = std::find(header.begin(), header.end(), name);
+      REQUIRE(it != header.end());
+      return std::size_t(it - header.begin());
+    };
+    const std::vector<std::string> stages = {"render_s", "encoder_s", "dynamics_s", "collision_s", "env_other_s",
+                                             "policy_s", "actor_backward_s", "critic_s", "cenet_s"};
+    int epochs = 0;
+    while (std::getline(f, line)) {
+      const std::vector<std::string> c = csv_cells(line);
+      REQUIRE(c.size() == header.size());
+      double sum = 0.0;
+      for (const std::string& name : stages) {
+        const double v = std::stod(c[col(name)]);
+        CHECK(v >= 0.0);
+        sum += v;
+      }
+      CHECK(std::stod(c[col("render_s")]) > 0.0);
+      CHECK(std::stod(c[col("actor_backward_s")]) > 0.0);
+      CHECK(sum <= std::stod(c[col("seconds")]) * 1.01 + 1e-3);
+      ++epochs;
+    }
+    CHECK(epochs == 2);
+    const std::string table = read(run / "stages.md");
+    CHECK(table.find("| rendering |") != std::string::npos);
+    CHECK(table.find("| validation |") != std::string::npos);
+    CHECK(read(dir / "log").find("time per stage") != std::string::npos);
+  }
   // Resumed to 3 epochs: the two rows stay, a third is added.
   train("--config " + (run / "config.yaml").string() + " --resume " + (run / "checkpoints" / "final.pt").string() +
         " --epochs 3 -o " + run.string());
