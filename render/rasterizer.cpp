@@ -157,17 +157,30 @@ struct BlockState {
   bool finished;          // every pixel stopped
 };
 
-// Composites splat g into the block whose pixel centres are (xs[l], ys[l]) with the 3DGS rules.
-inline void composite_step(const Splat2D& g, Lanes<kBlock>::f xs, Lanes<kBlock>::f ys, BlockState& st) {
+// One splat prepared for the blocks of one block row (pixel centre rows ys): the dy terms of its exponent,
+// which are the same for every block of the row.
+struct RowSplat {
+  Lanes<kBlock>::f dyy, dyx;  // -cc dy^2 / 2 and cb dy per lane
+  float hca;                  // ca / 2
+};
+
+inline RowSplat prepare_row(const Splat2D& g, Lanes<kBlock>::f ys) {
   using vf = Lanes<kBlock>::f;
-  using vi = Lanes<kBlock>::i;
   const vf dy = ys - g.v;
-  const vf dx = xs - g.u;
   // The dy terms are rounded on their own (the empty asm keeps the compiler from fusing them into the dx
   // terms), as in a per-row evaluation: the result does not depend on the block's shape.
   vf dyy = (-0.5f * g.cc) * dy * dy, dyx = g.cb * dy;
   asm("" : "+x"(dyy), "+x"(dyx));
-  const vf power = dyy - (0.5f * g.ca) * dx * dx - dyx * dx;
+  return {dyy, dyx, 0.5f * g.ca};
+}
+
+// Composites splat g (prepared for the block's row) into the block whose pixel centres' x are xs[l], with
+// the 3DGS rules.
+inline void composite_step(const Splat2D& g, const RowSplat& rs, Lanes<kBlock>::f xs, BlockState& st) {
+  using vf = Lanes<kBlock>::f;
+  using vi = Lanes<kBlock>::i;
+  const vf dx = xs - g.u;
+  const vf power = rs.dyy - rs.hca * dx * dx - rs.dyx * dx;
   vf a = g.opacity * fast_exp_lanes<kBlock>(power);
   a = a < kAlphaMax ? a : vf{} + kAlphaMax;
   const vf T = st.T;
@@ -590,10 +603,11 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     const SpanRecord* rec1 = s.records.data() + s.row_fill[by];
     for (const SpanRecord* r = s.records.data() + s.row_offset[by]; r != rec1; ++r) {
       const Splat2D& g = s.sorted[r->splat];
-      for (int bx = r->first; bx <= r->last; ++bx) {
+      const RowSplat rs = prepare_row(g, ys);
+      vf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
+      for (int bx = r->first; bx <= r->last; ++bx, xs += float(kBlockW)) {
         BlockState& st = s.state[bx];
-        if (st.finished) continue;
-        composite_step(g, (float(bx * kBlockW) + 0.5f) + lane_x, ys, st);
+        if (!st.finished) composite_step(g, rs, xs, st);
       }
     }
     for (int bx = 0; bx < blocks_x; ++bx) {
