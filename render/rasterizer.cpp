@@ -101,6 +101,16 @@ inline VF bit_select(VI mask, VF x, VF y) {
   return out;
 }
 
+// Lanes (0 1 2 3 4 5 6 7) -> (1 0 3 2 5 4 7 6).
+template <typename VI>
+inline VI swap_pairs(VI v) {
+#if defined(__clang__)
+  return __builtin_shufflevector(v, v, 1, 0, 3, 2, 5, 4, 7, 6);
+#else
+  return __builtin_shuffle(v, VI{1, 0, 3, 2, 5, 4, 7, 6});
+#endif
+}
+
 // Whether every lane of a mask is set.
 template <typename VI>
 inline bool all_set(VI mask) {
@@ -170,7 +180,11 @@ inline RowSplat prepare_row(const Splat2D& g, Lanes<kBlock>::f ys) {
   // The dy terms are rounded on their own (the empty asm keeps the compiler from fusing them into the dx
   // terms), as in a per-row evaluation: the result does not depend on the block's shape.
   vf dyy = (-0.5f * g.cc) * dy * dy, dyx = g.cb * dy;
+#if defined(__AVX__)
   asm("" : "+x"(dyy), "+x"(dyx));
+#else
+  asm("" : "+m"(dyy), "+m"(dyx));  // without AVX the 8 lanes do not fit one register
+#endif
   return {dyy, dyx, 0.5f * g.ca};
 }
 
@@ -549,7 +563,6 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
   // Lanes (2i, 2i+1) of the row vector are block row i: the union of their spans is one shuffle away.
   static_assert(kBlockH == 2 && kBlockW == 4, "the span union below assumes 4 x 2 blocks");
-  const vi swap_rows = {1, 0, 3, 2, 5, 4, 7, 6};
   for (std::size_t k = 0; k < m; ++k) {
     const Splat2D& g = s.sorted[k];
     const float det_conic = g.ca * g.cc - g.cb * g.cb;
@@ -568,8 +581,9 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       vi a = -floorv(-lo), b = floorv(hi);
       a = empty ? vi{} + W : a;
       b = empty ? vi{} - 1 : b;
-      a = a < __builtin_shuffle(a, swap_rows) ? a : __builtin_shuffle(a, swap_rows);
-      b = b > __builtin_shuffle(b, swap_rows) ? b : __builtin_shuffle(b, swap_rows);
+      const vi a_other = swap_pairs(a), b_other = swap_pairs(b);
+      a = a < a_other ? a : a_other;
+      b = b > b_other ? b : b_other;
       const vi ba = a >> 2, bb = b >> 2;  // block columns (kBlockW = 4; b >= -1 and -1 >> 2 = -1)
       for (int r = 0; r < kBlock / 2 && y_base + 2 * r < g.y1; ++r) {
         const int row = (y_base >> 1) + r;
