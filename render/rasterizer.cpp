@@ -128,9 +128,14 @@ inline V load_lanes(const float* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-template <typename V>
-inline void store_lanes(float* p, const V& v) {
-  std::memcpy(p, &v, sizeof v);
+// floor(x) per lane as integers, for |x| < 2^31: truncation, corrected where it rounded up.
+template <int N>
+inline typename Lanes<N>::i floor_lanes(typename Lanes<N>::f x) {
+  using vf = typename Lanes<N>::f;
+  using vi = typename Lanes<N>::i;
+  vi i = __builtin_convertvector(x, vi);
+  i += (__builtin_convertvector(i, vf) > x);
+  return i;
 }
 
 // Lanes per projection block: one register of floats.
@@ -303,11 +308,7 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, s
     x = x < lo ? vf{} + lo : x;
     return x > hi ? vf{} + hi : x;
   };
-  const auto floorv = [](vf x) {  // for |x| < 2^31
-    vi i = __builtin_convertvector(x, vi);
-    i += (__builtin_convertvector(i, vf) > x);
-    return __builtin_convertvector(i, vf);
-  };
+  const auto floorv = [](vf x) { return __builtin_convertvector(floor_lanes<N>(x), vf); };
   const vf X = L(px), Y = L(py), Z = L(pz), q = L(qmax);
   const vf x = k.R[0][0] * X + k.R[0][1] * Y + k.R[0][2] * Z + k.t[0];
   const vf y = k.R[1][0] * X + k.R[1][1] * Y + k.R[1][2] * Z + k.t[1];
@@ -555,11 +556,6 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   constexpr float kSpanMargin = 0.01f;
   using vf = Lanes<kBlock>::f;
   using vi = Lanes<kBlock>::i;
-  const auto floorv = [](vf x) {  // for |x| < 2^31
-    vi i = __builtin_convertvector(x, vi);
-    i += (__builtin_convertvector(i, vf) > x);
-    return i;
-  };
   const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
   // Lanes (2i, 2i+1) of the row vector are block row i: the union of their spans is one shuffle away.
   static_assert(kBlockH == 2 && kBlockW == 4, "the span union below assumes 4 x 2 blocks");
@@ -578,7 +574,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       lo = lo < 0.0f ? vf{} : (lo > float(W) ? vf{} + float(W) : lo);
       hi = hi < -1.0f ? vf{} - 1.0f : (hi > float(W - 1) ? vf{} + float(W - 1) : hi);
       const vi empty = (disc < 0.0f) | (ys < float(g.y0)) | (ys > float(g.y1));
-      vi a = -floorv(-lo), b = floorv(hi);
+      vi a = -floor_lanes<kBlock>(-lo), b = floor_lanes<kBlock>(hi);
       a = empty ? vi{} + W : a;
       b = empty ? vi{} - 1 : b;
       const vi a_other = swap_pairs(a), b_other = swap_pairs(b);
