@@ -33,6 +33,7 @@
 #include "experiments/commands.h"
 #include "experiments/experiment_programs.h"
 #include "learn/bptt.h"
+#include "learn/evaluate.h"
 #include "learn/hover_env.h"
 #include "learn/ppo.h"
 #include "learn/shac.h"
@@ -84,42 +85,21 @@ struct Algo {
   double eval_return = 0;
 };
 
-// Deterministic evaluation: each env's first episode with the policy's mean action and the training LPF.
-void evaluate(TrainConfig cfg, Algo& algo, const std::function<torch::Tensor(const sim::Observation&, torch::Tensor&)>& act,
-              const std::function<torch::Tensor(int64_t)>& new_history) {
+// The paper's evaluation protocol (learn/evaluate.h) on eval.num_envs envs of eval.seed: one episode each.
+void evaluate_algorithm(TrainConfig cfg, Algo& algo, const learn::Agent& agent) {
   cfg.hover.num_envs = cfg.eval_num_envs;
   cfg.hover.seed = cfg.eval_seed;
   cfg.env.num_envs = cfg.eval_num_envs;
   cfg.env.seed = cfg.eval_seed;
   std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
-  const int64_t n = env->num_envs();
-  const int length = cfg.task == "hover" ? cfg.hover.episode_length : cfg.env.episode_length;
-  torch::NoGradGuard ng;
-  sim::Observation obs = env->reset();
-  torch::Tensor hist = new_history(n), prev = torch::zeros({n, 4});
-  torch::Tensor fresh = torch::ones({n}, torch::kBool);
-  std::vector<int> seen(n, 0);
-  int finished = 0, success = 0;
-  double ret = 0;
-  for (int t = 0; t < length + 1 && finished < n; ++t) {
-    const torch::Tensor a = act(obs, hist);
-    const torch::Tensor a_f = cfg.lpf >= 1.0 ? a : torch::where(fresh.unsqueeze(1), a, cfg.lpf * a + (1 - cfg.lpf) * prev);
-    sim::StepResult r = env->step(a_f);
-    prev = a_f;
-    fresh = r.terminated.logical_or(r.truncated);
-    for (const sim::EpisodeSummary& s : r.finished) {
-      if (seen[s.env]) continue;
-      seen[s.env] = 1;
-      ++finished;
-      success += s.success;
-      ret += s.episode_return;
-    }
-    hist = torch::where(fresh.view({n, 1, 1}), torch::zeros_like(hist), hist);
-    obs = r.next;
-  }
-  algo.eval_success = success;
-  algo.eval_n = int(n);
-  algo.eval_return = finished ? ret / finished : std::numeric_limits<double>::quiet_NaN();
+  learn::EvalOptions eo;
+  eo.frames = false;
+  eo.num_threads = cfg.num_threads;
+  const learn::EvalResult r =
+      learn::evaluate(agent, *env, cfg.task == "hover" ? cfg.hover.episode_length : cfg.env.episode_length, eo);
+  algo.eval_success = r.k;
+  algo.eval_n = r.n;
+  algo.eval_return = r.reward_mean;
 }
 
 std::string fmt_g(double v) {
@@ -275,35 +255,21 @@ void register_algorithms(CLI::App& parent) {
       if (!adjusted.empty()) note += "# experiment: " + adjusted;
       write_text_atomic(out + "/config_" + al.key + ".yaml", al.config_text + note);
       std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
-      std::function<EpochStats()> update;
-      std::function<torch::Tensor(const sim::Observation&, torch::Tensor&)> act;
-      std::function<torch::Tensor(int64_t)> hist;
-      std::unique_ptr<learn::ShacTrainer> shac;
-      std::unique_ptr<learn::BpttTrainer> bptt;
-      std::unique_ptr<learn::PpoTrainer> ppo;
+      std::unique_ptr<learn::Trainer> trainer;
       if (al.key == "shac") {
         if (al.config_text.find("ppo:") != std::string::npos) throw Error(al.config_file + ": a ppo section in a GRaD-Nav config");
-        shac = std::make_unique<learn::ShacTrainer>(cfg, *env);
-        update = [&] { return shac->train_epoch(); };
-        act = [&](const sim::Observation& o, torch::Tensor& h) { return shac->act_eval(o, h); };
-        hist = [&](int64_t n) { return shac->new_history(n); };
+        trainer = std::make_unique<learn::ShacTrainer>(cfg, *env);
       } else if (al.key == "bptt") {
-        bptt = std::make_unique<learn::BpttTrainer>(cfg, *env);
-        update = [&] { return bptt->train_epoch(); };
-        act = [&](const sim::Observation& o, torch::Tensor& h) { return bptt->act_eval(o, h); };
-        hist = [&](int64_t n) { return bptt->new_history(n); };
+        trainer = std::make_unique<learn::BpttTrainer>(cfg, *env);
       } else {
-        ppo = std::make_unique<learn::PpoTrainer>(pc, *env);
-        update = [&] { return ppo->train_iteration().base; };
-        act = [&](const sim::Observation& o, torch::Tensor& h) { return ppo->act_eval(o, h); };
-        hist = [&](int64_t n) { return ppo->new_history(n); };
+        trainer = std::make_unique<learn::PpoTrainer>(pc, *env);
       }
       std::printf("%s: %d envs x horizon %d = %lld env steps per update, %d updates\n", al.label.c_str(), al.envs,
                   al.horizon, (long long)al.per_update, cfg.max_epochs);
       std::fflush(stdout);
       double wall = 0;
       for (int it = 1; it <= cfg.max_epochs; ++it) {
-        const EpochStats st = update();
+        const EpochStats st = trainer->train_epoch();
         wall += st.seconds;
         Row r;
         r.iteration = it;
@@ -324,7 +290,7 @@ void register_algorithms(CLI::App& parent) {
                       cfg.max_epochs, fmt_steps(double(r.steps)).c_str(), wall, r.ret, r.success),
               std::fflush(stdout);
       }
-      evaluate(cfg, al, act, hist);
+      evaluate_algorithm(cfg, al, trainer->agent());
       std::printf("  %s: deterministic evaluation success %d/%d, return %.1f\n", al.key.c_str(), al.eval_success,
                   al.eval_n, al.eval_return);
       std::ofstream ev(out + "/eval.csv", al.key == algos.front().key ? std::ios::trunc : std::ios::app);

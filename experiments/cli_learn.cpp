@@ -11,7 +11,8 @@
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "learn/hover_env.h"
-#include "learn/shac.h"
+#include "learn/agent.h"
+#include "learn/trainer.h"
 #include "learn/train_config.h"
 #include "render/error.h"
 
@@ -20,7 +21,6 @@ namespace gradnav::cli {
 namespace {
 
 namespace fs = std::filesystem;
-using learn::ShacTrainer;
 using learn::TrainConfig;
 
 void register_train(CLI::App& app) {
@@ -97,7 +97,7 @@ void register_eval(CLI::App& app) {
     opt.frames = !a->no_figures;
     LoadedPolicy lp = load_policy(a->checkpoint, a->config, opt);
     const std::string out = a->out.empty() ? (run / "eval").string() : a->out;
-    const EvalResult r = evaluate(*lp.trainer, lp.nav(), opt);
+    const EvalResult r = evaluate(*lp.agent, lp.nav(), opt);
     write_eval_report(out, r, lp.nav(), a->checkpoint,
                       a->metrics.empty() ? (run / "metrics.csv").string() : a->metrics, !a->no_figures);
     std::printf("%s; report %s/eval.md\n", eval_summary_line(r).c_str(), out.c_str());
@@ -114,20 +114,14 @@ void register_export(CLI::App& app) {
   cmd->add_option("-o,--out", a->out, "Output file (default <run>/policy.pt)");
   cmd->callback([a] {
     const fs::path run = fs::path(a->checkpoint).parent_path().parent_path();
-    TrainConfig cfg = TrainConfig::parse(ShacTrainer::read_config_text(a->checkpoint), (run / "config.yaml").string());
-    // The networks' shapes need the env's dimensions, not the env itself: a one-env hover/nav instance supplies them.
-    std::unique_ptr<learn::TrainEnv> env;
-    if (cfg.task == "hover") {
-      cfg.hover.num_envs = 1;
-      env = std::make_unique<learn::HoverEnv>(cfg.hover);
-    } else {
-      cfg.env.num_envs = 1;
-      env = std::make_unique<learn::NavEnvAdapter>(std::make_unique<sim::NavEnv>(cfg.env));
-    }
-    ShacTrainer trainer(cfg, *env);
-    trainer.load(a->checkpoint);
+    const TrainConfig cfg =
+        TrainConfig::parse(learn::Trainer::read_config_text(a->checkpoint), (run / "config.yaml").string());
+    // The networks' shapes need the env's observation size only; the agent of any trainer's checkpoint.
+    const int64_t obs_dim = cfg.task == "hover" ? learn::HoverEnv::kObsDim : sim::kObsDim;
+    learn::Agent agent(cfg, obs_dim);
+    agent.load_weights(a->checkpoint);
     const std::string out = a->out.empty() ? (run / "policy.pt").string() : a->out;
-    trainer.export_policy(out);
+    agent.export_policy(out);
     std::printf("wrote %s\n", out.c_str());
   });
 }

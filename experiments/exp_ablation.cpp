@@ -155,7 +155,7 @@ void register_ablation(CLI::App& parent) {
         const auto t_eval = std::chrono::steady_clock::now();
         EvalOptions eo;
         LoadedPolicy lp = load_policy(c.checkpoint, "", eo);
-        const EvalResult r = evaluate(*lp.trainer, lp.nav(), eo);
+        const EvalResult r = evaluate(*lp.agent, lp.nav(), eo);
         write_eval_report(run + "/eval", r, lp.nav(), c.checkpoint, ts.metrics_csv, true);
         c.eval_mean = r.reward_mean;
         c.eval_sd = r.reward_std;

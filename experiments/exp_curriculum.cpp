@@ -32,6 +32,7 @@
 #include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
+#include "learn/shac.h"
 #include "render/error.h"
 
 namespace gradnav::cli {
@@ -153,7 +154,7 @@ void register_curriculum(CLI::App& parent) {
           ++done;
         }
       trainer.save(run + "/checkpoints/final.pt");
-      if (cfg.task == "nav") trainer.export_policy(run + "/policy.pt");
+      if (cfg.task == "nav") trainer.agent().export_policy(run + "/policy.pt");
       // The final policy on each gate scene and the held-out one.
       const auto t_eval = std::chrono::steady_clock::now();
       std::vector<cv::Mat> views;
@@ -162,7 +163,8 @@ void register_curriculum(CLI::App& parent) {
         eo.scene = kEvalScenes[e];
         const std::unique_ptr<sim::NavEnv> env_owned = make_nav_env(eval_env_config(cfg, eo));
         sim::NavEnv& env = *env_owned;
-        EvalResult res = evaluate(trainer, env, eo);
+        eo.num_threads = cfg.num_threads;
+        EvalResult res = evaluate(trainer.agent(), env, eo);
         write_eval_report(run + "/eval/" + kEvalScenes[e], res, env, run + "/checkpoints/final.pt",
                           run + "/metrics.csv", true);
         views.push_back(top_view_image(env, res.traces, std::string(m.label) + " on " + kEvalScenes[e] + ": " +

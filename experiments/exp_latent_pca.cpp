@@ -151,7 +151,7 @@ void register_latent_pca(CLI::App& parent) {
       const Eigen::Vector3d c = sc.gate->center_W;
       const Eigen::Vector3d nrm(std::cos(sc.gate->yaw), std::sin(sc.gate->yaw), 0.0);
       std::printf("latent-pca: %s on %s, %d drones\n", cks[k].path.c_str(), sc.name.c_str(), drones);
-      const EvalResult r = evaluate(*lp.trainer, lp.nav(), eo);
+      const EvalResult r = evaluate(*lp.agent, lp.nav(), eo);
       std::printf("  rollout: %s\n", eval_summary_line(r).c_str());
       // Samples: (drone, step, s, stage, z).
       std::vector<int> drone_of, step_of, stage;

@@ -32,14 +32,15 @@ foreach(t IN LISTS GRADNAV_FUZZ_TARGETS)
 endforeach()
 
 # The training config and checkpoint readers need LibTorch (the hover task's config lives with its tensor code;
-# checkpoints are LibTorch archives). LibTorch is linked as installed, not instrumented; only the six learn/
-# and sim/ sources below are compiled here (no OMPL, Ceres, rasterizer or navigation env).
+# checkpoints are LibTorch archives). LibTorch is linked as installed, not instrumented; only the learn/ and
+# sim/ sources below are compiled here (no OMPL, Ceres, rasterizer or navigation env).
 option(GRADNAV_FUZZ_LIBTORCH "Build the LibTorch-based fuzz targets (train_config, checkpoint)" ON)
 if(GRADNAV_FUZZ_LIBTORCH)
   find_package(Torch REQUIRED)
   find_package(ZLIB REQUIRED)
   add_library(gradnav_fuzz_learn STATIC
-    ${_root}/learn/train_config.cpp ${_root}/learn/hover_env.cpp ${_root}/learn/shac.cpp ${_root}/learn/networks.cpp
+    ${_root}/learn/train_config.cpp ${_root}/learn/hover_env.cpp ${_root}/learn/shac.cpp ${_root}/learn/trainer.cpp
+    ${_root}/learn/agent.cpp ${_root}/learn/checkpoint_io.cpp ${_root}/learn/networks.cpp
     ${_root}/learn/archive_check.cpp ${_root}/learn/policy_inputs.cpp ${_root}/sim/quad_dynamics.cpp)
   target_compile_options(gradnav_fuzz_learn PRIVATE ${_fuzz_compile})
   target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch ZLIB::ZLIB)

@@ -1,5 +1,5 @@
-// libFuzzer target: the checkpoint reader (learn/shac.h ShacTrainer::load, what `gradnav train --resume` and
-// `gradnav eval` use, and ShacTrainer::read_config_text) on a tiny hover-task trainer. Any input must give a
+// libFuzzer target: the checkpoint reader (learn/trainer.h Trainer::load, what `gradnav train --resume` uses,
+// and Trainer::read_config_text, what `gradnav eval` reads first) on a tiny hover-task trainer. Any input must give a
 // gradnav::Error or a trainer that then trains one epoch; anything else is a finding.
 //
 // A checkpoint is a zip archive (LibTorch's PyTorchStreamWriter) of records with CRCs, so mutated whole files

@@ -43,7 +43,8 @@ class HoverEnv : public TrainEnv {
   ~HoverEnv() override;
   int num_envs() const override;
   static constexpr int64_t kVelocityCol = 7;  // v_W in obs
-  int64_t obs_dim() const override { return 14; }
+  static constexpr int64_t kObsDim = 14;
+  int64_t obs_dim() const override { return kObsDim; }
   int64_t privileged_dim() const override { return 14; }
   sim::Observation reset() override;
   sim::StepResult step(const at::Tensor& action) override;

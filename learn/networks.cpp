@@ -1,5 +1,6 @@
 #include "learn/networks.h"
 
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -380,14 +381,16 @@ struct ScriptGen {
 }  // namespace
 
 void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms,
-                   bool use_cenet, int64_t obs_dim, const PolicyInputs& inputs) {
+                   bool use_cenet, int64_t obs_dim, const PolicyInputs& inputs, double lpf) {
   torch::NoGradGuard ng;
   torch::jit::Module m(c10::QualifiedName("__torch__.gradnav.Policy"));
   ScriptGen g{m, "", 0};
   const int64_t emb = visual->embedding_dim, lat = cenet->latent, hist = cenet->history, D = cenet->step_dim;
   if (D != obs_dim + emb) throw Error("export: CENet step size " + std::to_string(D) + " != obs " +
                                       std::to_string(obs_dim) + " + embedding " + std::to_string(emb));
-  g.code += "def forward(self, obs: Tensor, rgb: Tensor, history: Tensor) -> Tuple[Tensor, Tensor]:\n";
+  g.code += "def forward(self, obs: Tensor, rgb: Tensor, state: Tuple[Tensor, Tensor]) -> "
+            "Tuple[Tensor, Tuple[Tensor, Tensor]]:\n";
+  g.line("history, prev = state");
   g.line("n = obs.size(0)");
   if (!inputs.velocity) {
     check_policy_inputs(inputs, obs_dim);
@@ -418,17 +421,31 @@ void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEn
     g.line("a = (a - " + mean + ") / torch.sqrt(" + var + " + 1e-05)");
   }
   g.mlp("a", *actor->mlp);
-  g.line("return torch.tanh(a), h");
-  g.code += "def initial_history(self, n: int) -> Tensor:\n";
-  g.line("return torch.zeros([n, " + std::to_string(hist) + ", " + std::to_string(D) + "])");
+  g.line("a = torch.tanh(a)");
+  // The action filter with the float operations of learn/agent.h Agent::act; NaN in prev marks an episode start.
+  char coef[96];
+  std::snprintf(coef, sizeof coef, "%.17g * a + %.17g * prev", lpf, 1.0 - lpf);
+  if (lpf < 1.0) g.line(std::string("a = torch.where(torch.isnan(prev), a, ") + coef + ")");
+  g.line("return a, (h, a)");
+  g.code += "def initial_state(self, n: int) -> Tuple[Tensor, Tensor]:\n";
+  g.line("return torch.zeros([n, " + std::to_string(hist) + ", " + std::to_string(D) + "]), torch.full([n, 4], " +
+         "float('nan'))");
+  g.code += "def reset(self, state: Tuple[Tensor, Tensor], done: Tensor) -> Tuple[Tensor, Tensor]:\n";
+  g.line("history, prev = state");
+  g.line("history = torch.where(done.view([-1, 1, 1]), torch.zeros_like(history), history)");
+  g.line("prev = torch.where(done.view([-1, 1]), torch.full_like(prev, float('nan')), prev)");
+  g.line("return history, prev");
   std::ostringstream contract;
   contract << "gradnav policy. forward(obs [N," << obs_dim << "] float32 raw o_t = [h, q_WB wxyz, v_W, u_t, u_{t-1}], "
            << (inputs.depth_image ? "rgb [N,H,W,3] float32 = depth (m) / " + std::to_string(inputs.depth_max) +
                                         " clamped to [0,1] in all 3 channels"
                                   : std::string("rgb [N,H,W,3] float32 in [0,1]"))
            << " (backbone " << visual->backbone_name << "), history [N," << hist << ","
-           << D << "] = last " << hist << " [o, e] oldest first, zeros at an episode start) -> (action [N,4] in "
-           << "[-1,1] = (roll, pitch, yaw rate, thrust) before the trainer's low-pass filter, new history). "
+           << D << "] = last " << hist << " [o, e] oldest first, zeros at an episode start; prev [N,4] = the last action, "
+           << "NaN at an episode start) -> (action [N,4] in [-1,1] = (roll, pitch, yaw rate, thrust), new state). "
+           << "The action is low-pass filtered, a = " << lpf << " tanh(mu) + " << 1.0 - lpf
+           << " prev (a = tanh(mu) at an episode start). initial_state(n) starts n episodes; reset(state, done "
+           << "[N] bool) restarts the rows of envs whose episode ended. "
            << "e in R^" << emb << ", z in R^" << lat << (use_cenet ? " (CENet mean)" : " (zeros: CENet off)")
            << (rms ? ", inputs normalized with the stored running mean/std" : ", no normalization")
            << (inputs.velocity ? "." : "; the velocity columns of obs are zeroed inside (velocity-ablated policy).");

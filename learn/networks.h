@@ -128,17 +128,21 @@ torch::Tensor policy_act(Actor& actor, CENet& cenet, VisualEncoder& visual, Runn
                          const torch::Tensor& obs, const torch::Tensor& image, torch::Tensor& history,
                          const PolicyInputs& inputs = {});
 
-// Writes the policy (visual encoder + CENet + actor + normalizer) as one TorchScript module, loadable with
-// torch.jit.load (Python) or torch::jit::load (C++):
-//   forward(obs: Tensor[N, obs_dim] float32 raw, rgb: Tensor[N, H, W, 3] float32 in [0, 1], history: Tensor[N, H, D])
-//       -> (action Tensor[N, 4] in [-1, 1], new_history Tensor[N, H, D])    exactly policy_act above; the module
-//       zeroes the velocity columns itself (inputs.velocity false); with inputs.depth_image `rgb` is the image
-//       PolicyInputs::image makes (depth / depth_max in [0, 1], 3 channels)
-//   initial_history(n: int) -> Tensor[n, H, D] of zeros (a new episode)
+// Writes the policy (visual encoder + CENet + actor + normalizer + action filter) as one TorchScript module,
+// loadable with torch.jit.load (Python) or torch::jit::load (C++):
+//   forward(obs: Tensor[N, obs_dim] float32 raw, rgb: Tensor[N, H, W, 3] float32 in [0, 1],
+//           state: (history Tensor[N, H, D], prev Tensor[N, 4])) -> (action Tensor[N, 4] in [-1, 1], new state)
+//       policy_act above, then the low-pass filter a = lpf a + (1 - lpf) prev except where prev is NaN (an episode
+//       start): learn/agent.h Agent::act, the same float operations. The module zeroes the velocity columns itself
+//       (inputs.velocity false); with inputs.depth_image `rgb` is the image PolicyInputs::image makes (depth /
+//       depth_max in [0, 1], 3 channels)
+//   initial_state(n: int) -> (zeros [n, H, D], NaN [n, 4]) (n new episodes)
+//   reset(state, done: Tensor[N] bool) -> state with the rows of `done` restarted
 //   attribute `contract` (str): this contract with the dimensions filled in.
-// Supported backbones: small_cnn, squeezenet, none (rgb is then ignored). Throws gradnav::Error on write failure.
+// lpf 1 = no filter. Supported backbones: small_cnn, squeezenet, none (rgb is then ignored). Throws gradnav::Error
+// on write failure.
 void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEncoder& visual, RunningMeanStd* rms,
-                   bool use_cenet, int64_t obs_dim, const PolicyInputs& inputs = {});
+                   bool use_cenet, int64_t obs_dim, const PolicyInputs& inputs = {}, double lpf = 1.0);
 
 // Parameter count of a module (tests, logs).
 int64_t num_parameters(torch::nn::Module& m);

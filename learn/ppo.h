@@ -23,11 +23,10 @@
 // actor/critic lr 1e-4, CENet lr 5e-4.
 #pragma once
 
-#include <deque>
 #include <memory>
 #include <string>
 
-#include "learn/shac.h"
+#include "learn/trainer.h"
 
 namespace gradnav::learn {
 
@@ -52,47 +51,28 @@ struct PpoStats {
   double entropy = 0, approx_kl = 0, clip_fraction = 0;
 };
 
-class PpoTrainer {
+// The Trainer contract (learn/trainer.h): checkpoints, set_env, determinism as SHAC. visual.train_projection is
+// refused (gradnav::Error): the surrogate's gradient does not reach the encoder through the stored inputs.
+class PpoTrainer : public TrainerBase {
  public:
   PpoTrainer(const PpoConfig& config, TrainEnv& env);
-  ~PpoTrainer();
-  PpoTrainer(const PpoTrainer&) = delete;  // holds a reference into its own config
-  PpoTrainer& operator=(const PpoTrainer&) = delete;
+  ~PpoTrainer() override;
 
   PpoStats train_iteration();
-  int iteration() const { return iteration_; }
-  int64_t samples_per_iteration() const { return int64_t(cfg_.train.horizon) * env_.num_envs(); }
-  const PpoConfig& config() const { return cfg_; }
-  Policy policy() const;
-  // Deterministic action tanh(mu); history updated in place (same contract as ShacTrainer::act_eval).
-  torch::Tensor act_eval(const sim::Observation& obs, torch::Tensor& history);
-  torch::Tensor new_history(int64_t n) const;
+  EpochStats train_epoch() override { return train_iteration().base; }
+  const char* algorithm() const override { return "ppo"; }
+  const PpoConfig& ppo_config() const { return ppo_; }
 
   // Log-density of pre-squash samples u [B, 4] under the current policy for normalized inputs x [B, in] (the ratio's
   // numerator). Exposed for tests.
   torch::Tensor log_prob(const torch::Tensor& x, const torch::Tensor& u);
 
  private:
-  torch::Tensor step_features(const sim::Observation& o, torch::Tensor* e_out);
-
-  PpoConfig cfg_;
-  const TrainConfig& tc_;
-  TrainEnv& env_;
-  PolicyInputs in_;
-  int64_t obs_dim_, priv_dim_, actor_in_, critic_in_, step_dim_;
-  Actor actor_{nullptr};
+  PpoConfig ppo_;
+  int64_t critic_in_;
   Critic critic_{nullptr};
-  CENet cenet_{nullptr};
-  VisualEncoder visual_{nullptr};
-  RunningMeanStd rms_actor_{nullptr}, rms_critic_{nullptr};
-  std::unique_ptr<torch::optim::AdamW> actor_opt_, critic_opt_, cenet_opt_;
-  at::Generator gen_;
-  torch::Tensor hist_, e_cur_, lpf_prev_, fresh_;
-  sim::Observation cur_;
-  bool started_ = false;
-  int iteration_ = 0, episodes_ = 0;
-  int diverged_total_ = 0, nonfinite_rewards_total_ = 0;
-  std::deque<double> ep_returns_, ep_lengths_, ep_success_;
+  RunningMeanStd rms_critic_{nullptr};
+  std::unique_ptr<torch::optim::AdamW> critic_opt_;
 };
 
 }  // namespace gradnav::learn

@@ -74,7 +74,7 @@ TrainConfig nav_config(const std::string& extra) {
 }
 
 // The actor-input normalizer's running mean: [o (16), z (16), e (24)] averaged over every step of the rollout.
-torch::Tensor rollout_mean(ShacTrainer& t) { return t.policy().obs_rms->mean.to(torch::kFloat); }
+torch::Tensor rollout_mean(ShacTrainer& t) { return t.agent().obs_rms->mean.to(torch::kFloat); }
 
 }  // namespace
 
@@ -144,17 +144,17 @@ TEST_CASE("w/o velocity: the rollout, the policy step and the export never see t
     sim::Observation o2 = o;
     o2.obs = o.obs.clone();
     o2.obs.slice(1, L::kVelocity, L::kVelocity + 3).fill_(-7.0f);
-    torch::Tensor h1 = t.new_history(4), h2 = t.new_history(4);
-    const torch::Tensor a1 = t.act_eval(o, h1), a2 = t.act_eval(o2, h2);
+    torch::Tensor h1 = t.agent().new_history(4), h2 = t.agent().new_history(4);
+    const torch::Tensor a1 = t.agent().act_unfiltered(o, h1), a2 = t.agent().act_unfiltered(o2, h2);
     CHECK(torch::equal(a1, a2) == !velocity);
 
     const std::string path =
         (std::filesystem::temp_directory_path() / ("gradnav_switch_export_" + std::to_string(velocity) + ".pt")).string();
-    t.export_policy(path);
+    t.agent().export_policy(path);
     torch::jit::Module mod = torch::jit::load(path);
-    torch::Tensor hts = mod.run_method("initial_history", 4).toTensor(), hc = t.new_history(4);
-    const auto r = mod.forward({o2.obs, o2.rgb, hts}).toTuple();
-    CHECK(torch::allclose(r->elements()[0].toTensor(), t.act_eval(o2, hc), 1e-4, 1e-5));
+    torch::Tensor hc = t.agent().new_history(4);  // a new episode: the filter passes the first action
+    const auto r = mod.forward({o2.obs, o2.rgb, mod.run_method("initial_state", 4)}).toTuple();
+    CHECK(torch::allclose(r->elements()[0].toTensor(), t.agent().act_unfiltered(o2, hc), 1e-4, 1e-5));
     CHECK((mod.attr("contract").toStringRef().find("velocity columns") != std::string::npos) == !velocity);
     std::filesystem::remove(path);
   }
@@ -177,8 +177,8 @@ TEST_CASE("w/o visual (backbone none) gives e = 0; w/ depth feeds the scaled dep
     CHECK(rollout_mean(t).slice(0, e0).abs().max().item<float>() == 0.0f);
     sim::Observation o = env.make(), o2 = o;
     o2.rgb = torch::rand({4, kH, kW, 3});
-    torch::Tensor h1 = t.new_history(4), h2 = t.new_history(4);
-    CHECK(torch::equal(t.act_eval(o, h1), t.act_eval(o2, h2)));  // the image has no effect
+    torch::Tensor h1 = t.agent().new_history(4), h2 = t.agent().new_history(4);
+    CHECK(torch::equal(t.agent().act_unfiltered(o, h1), t.agent().act_unfiltered(o2, h2)));  // the image has no effect
   }
   for (const std::string input : {"rgb", "depth"}) {
     INFO("visual.input " << input);
@@ -186,7 +186,7 @@ TEST_CASE("w/o visual (backbone none) gives e = 0; w/ depth feeds the scaled dep
     ShacTrainer t(nav_config("visual: {input: " + input + "}\n"), env);
     t.train_epoch();
     // The env's images are constant, so the rollout's mean e is the encoder's output on the image it was given.
-    Policy p = t.policy();
+    Agent p = t.agent();  // shares the weights
     const torch::Tensor e_rgb = p.visual->forward(torch::zeros({1, kH, kW, 3}))[0];
     const torch::Tensor e_depth = p.visual->forward(torch::full({1, kH, kW, 3}, kDepth / 10.0f))[0];
     const torch::Tensor e_seen = rollout_mean(t).slice(0, e0);
@@ -196,10 +196,10 @@ TEST_CASE("w/o visual (backbone none) gives e = 0; w/ depth feeds the scaled dep
     sim::Observation o = env.make(), o_rgb = o, o_depth = o;
     o_rgb.rgb = torch::rand({4, kH, kW, 3});
     o_depth.depth = torch::full({4, kH, kW}, 1.0f);
-    torch::Tensor h = t.new_history(4), hr = t.new_history(4), hd = t.new_history(4);
-    const torch::Tensor a = t.act_eval(o, h);
-    CHECK(torch::equal(a, t.act_eval(o_rgb, hr)) == (input == "depth"));
-    CHECK(torch::equal(a, t.act_eval(o_depth, hd)) == (input == "rgb"));
+    torch::Tensor h = t.agent().new_history(4), hr = t.agent().new_history(4), hd = t.agent().new_history(4);
+    const torch::Tensor a = t.agent().act_unfiltered(o, h);
+    CHECK(torch::equal(a, t.agent().act_unfiltered(o_rgb, hr)) == (input == "depth"));
+    CHECK(torch::equal(a, t.agent().act_unfiltered(o_depth, hd)) == (input == "rgb"));
   }
 }
 
@@ -208,7 +208,7 @@ TEST_CASE("w/o CENet: z = 0 in the rollout and the policy step", "[learn][ablati
   ShacTrainer t(nav_config("cenet: {enabled: false, encoder_units: [32], decoder_units: [16]}"), env);
   t.train_epoch();
   CHECK(rollout_mean(t).slice(0, 16, 32).abs().max().item<float>() == 0.0f);
-  CHECK_FALSE(t.policy().use_cenet);
+  CHECK_FALSE(t.agent().use_cenet());
 }
 
 TEST_CASE("set_env: training continues on another env with the learning rate back at its start", "[learn][curriculum]") {

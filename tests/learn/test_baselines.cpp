@@ -127,8 +127,9 @@ TEST_CASE("PPO log-prob: the Gaussian density of the pre-squash sample, so the r
   PpoTrainer ppo(point_ppo_config(), env);
   torch::manual_seed(0);
   const torch::Tensor x = torch::randn({6, 2 + 2 + 24}), u = torch::randn({6, 4});  // [o, z, e] normalized
-  const torch::Tensor mu = ppo.policy().actor->mean(x).detach();
-  const torch::Tensor sd = torch::exp(ppo.policy().actor->log_std.detach());
+  Actor actor = ppo.agent().actor;
+  const torch::Tensor mu = actor->mean(x).detach();
+  const torch::Tensor sd = torch::exp(actor->log_std.detach());
   const torch::Tensor want = (-0.5 * ((u - mu) / sd).pow(2) - torch::log(sd) - 0.5 * std::log(2 * M_PI)).sum(1);
   CHECK(torch::allclose(ppo.log_prob(x, u).detach(), want, 1e-5, 1e-5));
   // log pi(tanh u) = log N(u) - sum log(1 - tanh^2 u): the Jacobian term is the same for old and new parameters.

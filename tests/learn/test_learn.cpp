@@ -12,6 +12,7 @@
 #include "learn/shac.h"
 #include "learn/train_config.h"
 #include "render/error.h"
+#include "tests/learn/trainer_test_util.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
@@ -44,20 +45,9 @@ hover: {num_envs: 32, episode_length: 60, seed: 5}
   return c;
 }
 
-std::vector<torch::Tensor> all_params(ShacTrainer& t) {
-  std::vector<torch::Tensor> out;
-  for (auto& p : t.policy().actor->parameters()) out.push_back(p.detach().clone());
-  for (auto& p : t.policy().cenet->parameters()) out.push_back(p.detach().clone());
-  out.push_back(t.policy().obs_rms->mean.clone());
-  return out;
-}
+using test::bitwise_equal;
 
-bool bitwise_equal(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    if (!torch::equal(a[i], b[i])) return false;
-  return true;
-}
+std::vector<torch::Tensor> all_params(const Trainer& t) { return test::agent_state(t); }
 
 // Builds a TorchScript module with the same parameter tree as `m` (what a scripted torchvision model provides).
 torch::jit::Module to_jit(const torch::nn::Module& m, const std::string& qual) {
@@ -277,13 +267,13 @@ TEST_CASE("NaN/Inf guard: a non-finite loss skips the actor update and is counte
   ShacTrainer trainer(cfg, env);
   const std::vector<torch::Tensor> before = [&] {
     std::vector<torch::Tensor> v;
-    for (auto& p : trainer.policy().actor->parameters()) v.push_back(p.detach().clone());
+    for (auto& p : trainer.agent().actor->parameters()) v.push_back(p.detach().clone());
     return v;
   }();
   const EpochStats s1 = trainer.train_epoch();
   CHECK(s1.skipped);
   CHECK(s1.skipped_total == 1);
-  auto after = trainer.policy().actor->parameters();
+  auto after = trainer.agent().actor->parameters();
   for (std::size_t i = 0; i < before.size(); ++i) CHECK(torch::equal(before[i], after[i].detach()));
   const EpochStats s2 = trainer.train_epoch();
   CHECK_FALSE(s2.skipped);
@@ -346,14 +336,15 @@ TEST_CASE("export: one TorchScript module (encoder + CENet + actor + normalizer)
     torch::jit::Module m = torch::jit::load(path);
     CHECK(m.attr("contract").toStringRef().find("obs [N,16]") != std::string::npos);
     torch::Tensor h_cpp = torch::zeros({3, 5, 40});
-    torch::Tensor h_ts = m.run_method("initial_history", 3).toTensor();
-    REQUIRE(h_ts.sizes() == h_cpp.sizes());
+    c10::IValue state = m.run_method("initial_state", 3);  // no filter (lpf 1): the state is the history
+    REQUIRE(state.toTuple()->elements()[0].toTensor().sizes() == h_cpp.sizes());
     for (int step = 0; step < 3; ++step) {
       const torch::Tensor obs = torch::randn({3, 16}), rgb = torch::rand({3, 36, 64, 3});
       const torch::Tensor a_cpp = policy_act(actor, cenet, visual, &rms, true, obs, rgb, h_cpp);
-      const auto out = m.forward({obs, rgb, h_ts}).toTuple();
+      const auto out = m.forward({obs, rgb, state}).toTuple();
       const torch::Tensor a_ts = out->elements()[0].toTensor();
-      h_ts = out->elements()[1].toTensor();
+      state = out->elements()[1];
+      const torch::Tensor h_ts = state.toTuple()->elements()[0].toTensor();
       INFO(backbone << " step " << step << ": max |a_cpp - a_ts| = " << (a_cpp - a_ts).abs().max().item<float>());
       CHECK(torch::allclose(a_cpp, a_ts, 1e-4, 1e-5));
       CHECK(torch::allclose(h_cpp, h_ts, 1e-4, 1e-5));

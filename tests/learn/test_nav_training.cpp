@@ -53,7 +53,7 @@ std::unique_ptr<NavEnvAdapter> make_nav(const TrainConfig& c) {
 
 std::vector<torch::Tensor> all_params(ShacTrainer& t) {
   std::vector<torch::Tensor> out;
-  const Policy p = t.policy();
+  const Agent& p = t.agent();
   for (auto& x : p.actor->parameters()) out.push_back(x.detach().clone());
   for (auto& x : p.cenet->parameters()) out.push_back(x.detach().clone());
   out.push_back(p.obs_rms->mean.clone());

@@ -36,7 +36,7 @@ env: {num_envs: 4, episode_length: 40, num_threads: 1}
 struct Snapshot {
   torch::Tensor fc_weight, conv_weight;
 };
-Snapshot snapshot(const Policy& p) {
+Snapshot snapshot(const Agent& p) {
   return {p.visual->fc->weight.detach().clone(), p.visual->features->parameters().front().detach().clone()};
 }
 
@@ -48,12 +48,12 @@ TEST_CASE("visual.train_projection: the projection learns with the actor, the ba
     const SynthScene& scene = test::coarse_long_traj_mid();
     NavEnvAdapter env(std::make_unique<sim::NavEnv>(cfg.env, scene.spec, scene.cloud));
     ShacTrainer trainer(cfg, env);
-    const Snapshot before = snapshot(trainer.policy());
+    const Snapshot before = snapshot(trainer.agent());
     for (int e = 0; e < 2; ++e) {
       const EpochStats st = trainer.train_epoch();
       REQUIRE_FALSE(st.skipped);
     }
-    const Snapshot after = snapshot(trainer.policy());
+    const Snapshot after = snapshot(trainer.agent());
     INFO("train_projection " << train);
     CHECK(torch::equal(before.conv_weight, after.conv_weight));
     CHECK(torch::equal(before.fc_weight, after.fc_weight) != train);

@@ -1,0 +1,42 @@
+#include "learn/envs.h"
+
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "learn/hover_env.h"
+
+namespace gradnav::learn {
+
+std::unique_ptr<sim::NavEnv> make_nav_env(const sim::NavEnvConfig& cfg) {
+  // The reference depends on the scene and the reference settings only (planning uses its default options).
+  struct Assets {
+    sim::LoadedScene scene;
+    planning::ReferenceTrajectory reference;
+  };
+  static std::map<std::string, std::shared_ptr<const Assets>> cache;
+  static std::mutex mu;
+  const std::string key = cfg.scene + "\n" + cfg.scene_cache_dir + "\n" + std::to_string(int(cfg.reference.source)) +
+                          "\n" + cfg.reference.csv + "\n" + std::to_string(cfg.reference.speed);
+  std::shared_ptr<const Assets> hit;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    auto it = cache.find(key);
+    if (it != cache.end()) hit = it->second;
+  }
+  if (hit) return std::make_unique<sim::NavEnv>(cfg, hit->scene.spec, hit->scene.cloud_W, hit->reference);
+  auto assets = std::make_shared<Assets>();
+  assets->scene = sim::load_scene(cfg);
+  auto env = std::make_unique<sim::NavEnv>(cfg, assets->scene.spec, assets->scene.cloud_W);
+  assets->reference = env->reference();
+  std::lock_guard<std::mutex> lock(mu);
+  cache.emplace(key, std::move(assets));
+  return env;
+}
+
+std::unique_ptr<TrainEnv> make_env(const TrainConfig& cfg) {
+  if (cfg.task == "hover") return std::make_unique<HoverEnv>(cfg.hover);
+  return std::make_unique<NavEnvAdapter>(make_nav_env(cfg.env));
+}
+
+}  // namespace gradnav::learn

@@ -1,0 +1,178 @@
+#include "learn/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "learn/envs.h"
+#include "learn/trainer.h"
+#include "render/error.h"
+
+namespace gradnav::learn {
+
+namespace {
+
+cv::Mat to_bgr(const at::Tensor& rgb_hw3) {
+  const at::Tensor u8 = (rgb_hw3.clamp(0, 1) * 255).round().to(at::kByte).contiguous();
+  cv::Mat m(int(u8.size(0)), int(u8.size(1)), CV_8UC3, u8.data_ptr<uint8_t>());
+  cv::Mat bgr;
+  cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+// A NavEnv the caller owns, as a TrainEnv.
+class NavEnvRef : public TrainEnv {
+ public:
+  explicit NavEnvRef(sim::NavEnv& env) : env_(env) {}
+  int num_envs() const override { return env_.num_envs(); }
+  int64_t obs_dim() const override { return sim::kObsDim; }
+  int64_t privileged_dim() const override { return sim::kPrivilegedDim; }
+  sim::Observation reset() override { return env_.reset(); }
+  sim::StepResult step(const at::Tensor& action) override { return env_.step(action); }
+  void detach() override { env_.detach(); }
+  const sim::Observation& observation() const override { return env_.observation(); }
+  sim::NavEnv* nav() override { return &env_; }
+
+ private:
+  sim::NavEnv& env_;
+};
+
+}  // namespace
+
+std::pair<double, double> wilson_interval(int k, int n) {
+  if (n <= 0) return {0.0, 1.0};
+  const double z = 1.959963984540054, p = double(k) / n, z2n = z * z / n;
+  const double centre = (p + z2n / 2) / (1 + z2n);
+  const double half = z * std::sqrt(p * (1 - p) / n + z2n / (4.0 * n)) / (1 + z2n);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+std::string eval_summary_line(const EvalResult& r) {
+  const auto [lo, hi] = wilson_interval(r.k, r.n);
+  char b[200];
+  std::snprintf(b, sizeof b, "success %d/%d (95 %% CI %.2f-%.2f), reward %.1f ± %.1f", r.k, r.n, lo, hi,
+                r.reward_mean, r.reward_std);
+  return b;
+}
+
+sim::NavEnvConfig eval_env_config(const TrainConfig& cfg, const EvalOptions& opt) {
+  sim::NavEnvConfig e = cfg.env;
+  if (!opt.scene.empty()) e.scene = opt.scene;
+  e.num_envs = opt.num_envs > 0 ? opt.num_envs : cfg.eval_num_envs;
+  e.seed = opt.seed >= 0 ? std::uint64_t(opt.seed) : cfg.eval_seed;
+  if (opt.episode_length > 0) e.episode_length = opt.episode_length;
+  return e;
+}
+
+EvalResult evaluate(const Agent& agent, sim::NavEnv& env, const EvalOptions& opt) {
+  NavEnvRef ref(env);
+  return evaluate(agent, ref, env.config().episode_length, opt);
+}
+
+EvalResult evaluate(const Agent& agent, TrainEnv& env, int episode_length, const EvalOptions& opt) {
+  const int64_t n = env.num_envs();
+  sim::NavEnv* nav = env.nav();
+  const std::vector<Eigen::Vector3d> wps = nav ? nav->waypoints() : std::vector<Eigen::Vector3d>{};
+  EvalResult res;
+  if (nav) {
+    res.scene = nav->scene().name;
+    res.seed = nav->config().seed;
+  }
+  res.n = int(n);
+  res.traces.resize(std::size_t(n));
+  for (DroneTrace& t : res.traces) t.closest_approach.assign(wps.size(), std::numeric_limits<double>::infinity());
+  if (opt.latent && !agent.use_cenet()) throw Error("evaluate: latent recording needs a policy with CENet enabled");
+  auto record = [&](DroneTrace& t, const Eigen::Vector3f& p, float speed) {
+    t.p_W.push_back(p);
+    t.speed.push_back(speed);
+    for (std::size_t w = 0; w < wps.size(); ++w)
+      t.closest_approach[w] = std::min(t.closest_approach[w], (p.cast<double>() - wps[w]).norm());
+  };
+  auto positions = [](const at::Tensor& priv) {
+    return priv.slice(1, sim::obs_layout::kPrivPosition, sim::obs_layout::kPrivPosition + 3).to(at::kFloat).contiguous();
+  };
+  // Building a NavEnv sets its own render thread count: acting uses the training's LibTorch thread count.
+  if (opt.num_threads > 0) torch::set_num_threads(opt.num_threads);
+  torch::NoGradGuard ng;
+  sim::Observation obs = env.reset();
+  Agent::State state = agent.initial_state(n);
+  if (nav) {
+    const at::Tensor p = positions(obs.privileged);
+    for (int64_t i = 0; i < n; ++i) {
+      const float* q = p.data_ptr<float>() + 3 * i;
+      record(res.traces[std::size_t(i)], Eigen::Vector3f(q[0], q[1], q[2]), 0.0f);
+    }
+  }
+  CENet cenet = agent.cenet;
+  int finished = 0;
+  for (int t = 0; t < episode_length + 1 && finished < n; ++t) {
+    if (opt.frames && obs.rgb.defined() && !res.traces[0].done && t % 4 == 0) res.frames.push_back(to_bgr(obs.rgb[0]));
+    const torch::Tensor a_f = agent.act(obs, state);
+    if (opt.latent) {
+      const torch::Tensor z = cenet->forward(state.history, false).mu.to(torch::kFloat).contiguous();
+      const int64_t L = z.size(1);
+      for (int64_t i = 0; i < n; ++i) {
+        DroneTrace& tr = res.traces[std::size_t(i)];
+        if (tr.done) continue;
+        const float* zi = z.data_ptr<float>() + L * i;
+        tr.z.emplace_back(zi, zi + L);
+      }
+    }
+    sim::StepResult r = env.step(a_f);
+    if (nav) {
+      const at::Tensor p = positions(r.final.privileged);
+      const at::Tensor v = r.final.privileged.slice(1, sim::obs_layout::kVelocity, sim::obs_layout::kVelocity + 3)
+                               .norm(2, 1)
+                               .to(at::kFloat)
+                               .contiguous();
+      for (int64_t i = 0; i < n; ++i) {
+        DroneTrace& tr = res.traces[std::size_t(i)];
+        if (tr.done) continue;
+        const float* q = p.data_ptr<float>() + 3 * i;
+        record(tr, Eigen::Vector3f(q[0], q[1], q[2]), v.data_ptr<float>()[i]);
+      }
+    }
+    for (const sim::EpisodeSummary& s : r.finished) {
+      DroneTrace& tr = res.traces[std::size_t(s.env)];
+      if (tr.done) continue;
+      tr.summary = s;
+      tr.done = true;
+      ++finished;
+    }
+    Agent::reset_done(state, r.terminated.logical_or(r.truncated));
+    obs = r.next;
+  }
+  double mean = 0, sq = 0;
+  for (const DroneTrace& t : res.traces) {
+    res.k += t.summary.success;
+    mean += t.summary.episode_return;
+    sq += t.summary.episode_return * t.summary.episode_return;
+  }
+  mean /= double(n);
+  res.reward_mean = mean;
+  res.reward_std = std::sqrt(std::max(0.0, sq / double(n) - mean * mean));
+  return res;
+}
+
+LoadedPolicy load_policy(const std::string& checkpoint, const std::string& config_path, const EvalOptions& opt) {
+  namespace fs = std::filesystem;
+  const fs::path run = fs::path(checkpoint).parent_path().parent_path();
+  LoadedPolicy lp;
+  lp.cfg = config_path.empty()
+               ? TrainConfig::parse(Trainer::read_config_text(checkpoint), (run / "config.yaml").string())
+               : TrainConfig::load(config_path);
+  if (lp.cfg.task != "nav")
+    throw Error(checkpoint + ": evaluation needs a nav-task checkpoint (this one is " + lp.cfg.task + ")");
+  lp.env = std::make_unique<NavEnvAdapter>(make_nav_env(eval_env_config(lp.cfg, opt)));
+  torch::manual_seed(lp.cfg.seed);  // the weights come from the file; seeded only so that nothing else differs
+  lp.agent = std::make_unique<Agent>(lp.cfg, lp.env->obs_dim());
+  lp.agent->load_weights(checkpoint);
+  torch::set_num_threads(lp.cfg.num_threads);  // acting as in training (building the env set its own count)
+  return lp;
+}
+
+}  // namespace gradnav::learn

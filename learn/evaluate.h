@@ -1,0 +1,74 @@
+// The paper's evaluation protocol (Sec. IV-B), one loop for every algorithm: the agent's deterministic policy
+// (CENet mean, tanh(mu), the action filter: learn/agent.h Agent::act) flies one episode per drone of an env from
+// its reset (random starts and dynamics of the env's seed); success is k/n, reported with a 95 % Wilson interval.
+// Works on any TrainEnv; with a navigation env (env.nav()) every drone's path, speed and closest approach to each
+// waypoint are recorded too. Validation during training (learn/train_loop.h) is this protocol on validation.seed.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "learn/agent.h"
+#include "learn/train_env.h"
+
+namespace gradnav::learn {
+
+struct EvalOptions {
+  std::string scene;          // "" = the config's env.scene (eval_env_config)
+  int num_envs = 0;           // 0 = eval.num_envs (10)
+  int64_t seed = -1;          // -1 = eval.seed (starts and dynamics; not the training seed)
+  int episode_length = 0;     // 0 = the config's env.episode_length
+  bool frames = true;         // keep first-person frames of drone 0 (every 4th step, while it flies)
+  bool latent = false;        // record the CENet mean z_t of every drone at every step (DroneTrace::z)
+  int num_threads = 0;        // LibTorch threads while flying (0 = as set; training: the config's num_threads)
+};
+
+struct DroneTrace {
+  std::vector<Eigen::Vector3f> p_W;        // nav: at the start and after every step of its episode
+  std::vector<float> speed;                // nav: |v_W| (m/s) at each p_W (0 at the start)
+  std::vector<std::vector<float>> z;       // EvalOptions::latent: z_t [latent] seen at p_W[t], t < steps
+  std::vector<double> closest_approach;    // nav: per reward waypoint (NavEnv::waypoints()): min |p_W - w| (m)
+  sim::EpisodeSummary summary;
+  bool done = false;
+};
+
+struct EvalResult {
+  std::string scene;        // the scene's name ("" for a non-navigation env)
+  std::uint64_t seed = 0;
+  int n = 0, k = 0;         // drones, successes
+  double reward_mean = 0.0, reward_std = 0.0;  // episode returns (population std)
+  std::vector<DroneTrace> traces;
+  std::vector<cv::Mat> frames;  // BGR first-person frames of drone 0
+};
+
+// The 95 % Wilson score interval of a success rate k/n: (low, high) in [0, 1]; (0, 1) for n = 0.
+std::pair<double, double> wilson_interval(int k, int n);
+// One line: "success 9/10 (95 % CI 0.60-0.98), reward 4594.1 ± 1081.6".
+std::string eval_summary_line(const EvalResult& result);
+
+// The navigation env of the evaluation protocol for `cfg` (eval.num_envs, eval.seed and the options' overrides).
+sim::NavEnvConfig eval_env_config(const TrainConfig& cfg, const EvalOptions& options);
+
+// Flies the agent for one episode per drone of `env` (reset first); at most episode_length + 1 steps, where
+// episode_length is the env's (a drone whose episode has not ended by then counts as a failure).
+EvalResult evaluate(const Agent& agent, TrainEnv& env, int episode_length, const EvalOptions& options);
+// The same on a navigation env, its own episode length.
+EvalResult evaluate(const Agent& agent, sim::NavEnv& env, const EvalOptions& options);
+
+// A policy loaded from a checkpoint of any trainer for evaluation: the config stored in it (or `config_path`),
+// an eval env of that config and the options, and the agent holding the weights (no optimizers or critic).
+struct LoadedPolicy {
+  TrainConfig cfg;
+  std::unique_ptr<NavEnvAdapter> env;
+  std::unique_ptr<Agent> agent;
+  sim::NavEnv& nav() { return *env->nav(); }
+};
+// Throws gradnav::Error for a missing or foreign checkpoint or a non-nav config.
+LoadedPolicy load_policy(const std::string& checkpoint, const std::string& config_path, const EvalOptions& options);
+
+}  // namespace gradnav::learn

@@ -1,0 +1,256 @@
+#include "learn/train_loop.h"
+
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "learn/envs.h"
+#include "learn/evaluate.h"
+#include "learn/files.h"
+#include "learn/shac.h"
+#include "render/error.h"
+
+namespace gradnav::learn {
+
+namespace fs = std::filesystem;
+
+// New columns go at the end, so readers by column index (reward_curve, scripts/*.sh) keep working. diverged:
+// envs reset this epoch because their state diverged (NaN/Inf or over max_speed); nonfinite_rewards: NaN/Inf
+// rewards this epoch (learn/shac.h EpochStats).
+// The *_s columns after nonfinite_rewards are the epoch's seconds per stage (learn::StageSeconds); like
+// seconds and fps (columns 15, 16) they are wall-clock and differ between identical runs.
+const char* const kMetricsCsvHeader =
+    "epoch,mean_return,mean_length,success_rate,episodes,mean_step_reward,actor_loss,critic_loss,cenet_loss,"
+    "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps,diverged,diverged_total,nonfinite_rewards,"
+    "render_s,encoder_s,dynamics_s,collision_s,env_other_s,policy_s,actor_backward_s,critic_s,cenet_s";
+
+std::string metrics_csv_row(const EpochStats& s) {
+  const learn::StageSeconds& t = s.stages;
+  char b[768];
+  std::snprintf(b, sizeof b,
+                "%d,%.6g,%.6g,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%.6g,%.4f,%.1f,%d,%d,%d,"
+                "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f",
+                s.epoch, s.mean_return, s.mean_length, s.success_rate, s.episodes, s.mean_step_reward, s.actor_loss,
+                s.critic_loss, s.cenet_loss, s.cenet_recon, s.cenet_kl, s.grad_norm, int(s.skipped), s.lr, s.seconds,
+                s.fps, s.diverged, s.diverged_total, s.nonfinite_rewards, t.render, t.encoder, t.dynamics, t.collision,
+                t.env_other, t.policy, t.actor_backward, t.critic, t.cenet);
+  return b;
+}
+
+std::string stage_breakdown(const TrainSummary& s) {
+  const learn::StageSeconds& t = s.stages;
+  const double total = s.seconds + s.validation_seconds;
+  const std::pair<const char*, double> rows[] = {
+      {"rendering", t.render},          {"visual encoder", t.encoder},  {"dynamics", t.dynamics},
+      {"collision checks", t.collision}, {"rest of env step", t.env_other}, {"policy, CENet, targets", t.policy},
+      {"actor backward", t.actor_backward}, {"critic", t.critic},        {"CENet update", t.cenet},
+      {"checkpoints", s.checkpoint_seconds}, {"validation", s.validation_seconds},
+      {"other", std::max(0.0, s.seconds - t.sum() - s.checkpoint_seconds)}};
+  std::string out = "| stage | seconds | share |\n|---|---:|---:|\n";
+  char line[160];
+  for (const auto& [name, sec] : rows) {
+    std::snprintf(line, sizeof line, "| %s | %.1f | %.1f %% |\n", name, sec, total > 0 ? 100.0 * sec / total : 0.0);
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "| **total** (%d epochs) | %.1f | 100 %% |\n", s.epochs_run, total);
+  return out + line;
+}
+
+namespace {
+
+// Keeps the CSV rows up to `epoch` (resume continues the file where the checkpoint was taken). A file written
+// before the last columns existed gets the current header, its rows empty fields for the missing columns.
+void truncate_csv(const std::string& path, int epoch) {
+  std::ifstream f(path);
+  if (!f) return;
+  std::string line, out;
+  bool header = true;
+  std::string pad;
+  while (std::getline(f, line)) {
+    if (header) {
+      const std::string current = kMetricsCsvHeader;
+      if (line != current && current.compare(0, line.size() + 1, line + ",") == 0)
+        pad = std::string(std::count(current.begin() + long(line.size()), current.end(), ','), ',');
+      out += (pad.empty() ? line : current) + "\n";
+      header = false;
+      continue;
+    }
+    if (std::atoi(line.c_str()) <= epoch) out += line + pad + "\n";
+  }
+  f.close();
+  write_text_atomic(path, out);
+}
+
+// validation.csv: one row per validation (epoch, successes, drones, mean and std return). On a resumed run the
+// rows after the resume epoch are dropped, and the best of the rest is what best_val.pt holds.
+constexpr const char* kValidationCsvHeader = "epoch,successes,drones,reward_mean,reward_std";
+
+struct ValidationBest {
+  int epoch = -1, k = -1, n = 0;
+  double reward = -std::numeric_limits<double>::infinity();
+  bool beaten_by(int k2, double reward2) const { return k2 > k || (k2 == k && reward2 > reward); }
+};
+
+ValidationBest resume_validation_csv(const std::string& path, int epoch) {
+  ValidationBest best;
+  std::ifstream f(path);
+  std::string out = std::string(kValidationCsvHeader) + "\n", line;
+  if (f) {
+    std::getline(f, line);  // header
+    while (std::getline(f, line)) {
+      int e = 0, k = 0, n = 0;
+      double mean = 0, sd = 0;
+      if (std::sscanf(line.c_str(), "%d,%d,%d,%lf,%lf", &e, &k, &n, &mean, &sd) != 5 || e > epoch) continue;
+      out += line + "\n";
+      if (best.beaten_by(k, mean)) best = {e, k, n, mean};
+    }
+  }
+  f.close();
+  write_text_atomic(path, out);
+  return best;
+}
+
+}  // namespace
+
+TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, const TrainOptions& opt) {
+  const TrainConfig& cfg = trainer.config();
+  TrainSummary sum;
+  sum.metrics_csv = out + "/metrics.csv";
+  std::ofstream metrics(sum.metrics_csv, std::ios::app);
+  if (!metrics) throw Error(sum.metrics_csv + ": cannot write");
+  const bool tty = isatty(fileno(stdout)) && !opt.quiet;
+  const int first = trainer.epoch();
+  const std::string ckpt = out + "/checkpoints";
+  double best = trainer.best_mean_return();
+  sum.best_mean_return = std::numeric_limits<double>::quiet_NaN();
+  if (best > -1e300) sum.best_mean_return = best;
+  sum.final_mean_return = std::numeric_limits<double>::quiet_NaN();
+  const std::string label = opt.label.empty() ? "" : opt.label + " ";
+  // Validation (TrainConfig validation.*).
+  const bool validate = cfg.validation_interval > 0 && cfg.task == "nav" && until > first;
+  ValidationBest val_best;
+  const std::string val_csv = out + "/validation.csv";
+  if (validate) val_best = resume_validation_csv(val_csv, first);
+  while (trainer.epoch() < until) {
+    const EpochStats st = trainer.train_epoch();
+    metrics << metrics_csv_row(st) << "\n";
+    metrics.flush();
+    sum.seconds += st.seconds;
+    sum.stages += st.stages;
+    ++sum.epochs_run;
+    const auto t_save = std::chrono::steady_clock::now();
+    sum.final_mean_return = st.mean_return;
+    sum.final_success_rate = st.success_rate;
+    if (st.skipped)
+      std::fprintf(stderr, "\nepoch %d: non-finite actor loss or gradient (norm %g): update skipped\n", st.epoch,
+                   st.grad_norm);
+    if (st.diverged)
+      std::fprintf(stderr, "\nepoch %d: %d env(s) diverged (%d non-finite state, %d over max speed) and were reset "
+                   "(%d so far)\n", st.epoch, st.diverged, st.diverged_nonfinite, st.diverged_speed, st.diverged_total);
+    if (st.nonfinite_rewards)
+      std::fprintf(stderr, "\nepoch %d: %d NaN/Inf reward(s) (%d so far)\n", st.epoch, st.nonfinite_rewards,
+                   st.nonfinite_rewards_total);
+    if (std::isfinite(st.mean_return) && st.mean_return > best) {
+      best = st.mean_return;
+      sum.best_mean_return = best;
+      if (opt.save_best) {
+        sum.best_checkpoint = ckpt + "/best.pt";
+        trainer.save(sum.best_checkpoint);
+      }
+    }
+    if (opt.save_every_epoch) {
+      if (cfg.save_interval > 0 && st.epoch % cfg.save_interval == 0)
+        trainer.save(ckpt + "/epoch_" + std::to_string(st.epoch) + ".pt");
+      trainer.save(ckpt + "/last.pt");
+    }
+    const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_save).count();
+    sum.checkpoint_seconds += save_s;
+    sum.seconds += save_s;
+    if (validate && (st.epoch % cfg.validation_interval == 0 || st.epoch == until)) {
+      const auto t0 = std::chrono::steady_clock::now();
+      EvalOptions vo;
+      vo.num_envs = cfg.validation_num_envs;
+      vo.seed = int64_t(cfg.validation_seed);
+      vo.frames = false;
+      // A fresh env each time: the same starts and dynamics at every validation (a reused env would draw new
+      // ones on reset), so epoch E's result is `gradnav eval --seed <validation.seed>` of that epoch's policy.
+      const std::unique_ptr<sim::NavEnv> val_env = make_nav_env(eval_env_config(cfg, vo));
+      vo.num_threads = cfg.num_threads;
+      const EvalResult r = evaluate(trainer.agent(), *val_env, vo);
+      std::ofstream(val_csv, std::ios::app) << st.epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
+                                            << r.reward_std << "\n";
+      if (val_best.beaten_by(r.k, r.reward_mean)) {
+        val_best = {st.epoch, r.k, r.n, r.reward_mean};
+        trainer.save(ckpt + "/best_val.pt");
+      }
+      sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!opt.quiet && !tty)
+        std::printf("%svalidation at epoch %d: %s (best %d/%d at epoch %d)\n", label.c_str(), st.epoch,
+                    eval_summary_line(r).c_str(), val_best.k, val_best.n, val_best.epoch);
+    }
+    const double eta = sum.seconds / sum.epochs_run * (until - st.epoch);
+    const int width = 24, filled = int(width * double(st.epoch - first) / std::max(1, until - first));
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%s[%s%s] epoch %d/%d | reward %.1f | ep len %.0f | success %.2f | %.0f fps | ETA %s", label.c_str(),
+                  std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), st.epoch, until,
+                  st.mean_return, st.mean_length, st.success_rate, st.fps, fmt_duration(eta).c_str());
+    if (tty) std::printf("\r%s\x1b[K", line);
+    else if (!opt.quiet && (st.epoch % 10 == 0 || st.epoch == until || st.epoch == first + 1))
+      std::printf("%s\n", line);
+    std::fflush(stdout);
+  }
+  if (tty && sum.epochs_run > 0) std::printf("\n");
+  if (validate && val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
+    sum.best_val_checkpoint = ckpt + "/best_val.pt";
+    sum.best_val_epoch = val_best.epoch;
+    sum.best_val_successes = val_best.k;
+    sum.best_val_drones = val_best.n;
+  }
+  return sum;
+}
+
+TrainSummary train_run(const TrainConfig& cfg, const std::string& text, const std::string& out,
+                       const TrainOptions& opt) {
+  fs::create_directories(out + "/checkpoints");
+  // The stored config: relative paths were resolved against the config's folder; keep that folder's meaning.
+  write_text_atomic(out + "/config.yaml", text);
+  std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
+  ShacTrainer trainer(cfg, *env);
+  trainer.set_config_text(text);
+  const std::string csv = out + "/metrics.csv";
+  if (!opt.resume.empty()) {
+    trainer.load(opt.resume);
+    truncate_csv(csv, trainer.epoch());
+    if (!opt.quiet)
+      std::printf("resumed from %s at epoch %d%s\n", opt.resume.c_str(), trainer.epoch(),
+                  trainer.epoch() > 0 && !trainer.env_state_restored()
+                      ? " (envs restarted: the checkpoint holds no state for this env)"
+                      : "");
+  }
+  if (!fs::exists(csv) || opt.resume.empty()) write_text_atomic(csv, std::string(kMetricsCsvHeader) + "\n");
+  if (opt.resume.empty())  // a fresh run in an old folder: no stale validated choice
+    for (const char* stale : {"/checkpoints/best_val.pt", "/validation.csv", "/policy_best_val.pt"})
+      fs::remove(out + stale);
+  if (trainer.epoch() == 0 && opt.save_every_epoch) trainer.save(out + "/checkpoints/init.pt");
+  TrainSummary sum = train_epochs(trainer, cfg.max_epochs, out, opt);
+  sum.final_checkpoint = out + "/checkpoints/final.pt";
+  trainer.save(sum.final_checkpoint);
+  if (cfg.task == "nav" && opt.export_policy) {
+    trainer.agent().export_policy(out + "/policy.pt");
+    if (!sum.best_val_checkpoint.empty()) {  // the validated choice as well (the trainer is done with)
+      trainer.load(sum.best_val_checkpoint);
+      trainer.agent().export_policy(out + "/policy_best_val.pt");
+    }
+  }
+  return sum;
+}
+
+}  // namespace gradnav::learn

@@ -1,0 +1,65 @@
+// The training loop every trainer runs under (learn/trainer.h): the progress line, the metrics CSV, checkpoints,
+// validation with the evaluation protocol (learn/evaluate.h) and model selection; `gradnav train`, the experiment
+// programs and the tests call it.
+//
+// Run folder of a training (train_run): config.yaml, metrics.csv (kMetricsCsvHeader, one row per epoch),
+// checkpoints/{init,best,last,final,epoch_<N>}.pt, policy.pt (TorchScript, task nav); with validation on,
+// validation.csv, checkpoints/best_val.pt and policy_best_val.pt.
+#pragma once
+
+#include <string>
+
+#include "learn/trainer.h"
+
+namespace gradnav::learn {
+
+extern const char* const kMetricsCsvHeader;
+// One metrics.csv row (no newline), the columns of kMetricsCsvHeader.
+std::string metrics_csv_row(const EpochStats& s);
+
+struct TrainOptions {
+  std::string resume;            // checkpoint to continue from ("" = a fresh run)
+  std::string label;             // shown before the progress bar ("[3/10] w/o CENet, long_traj_mid")
+  bool quiet = false;            // no progress output at all
+  bool save_best = true;         // checkpoints/best.pt whenever the 100-episode mean return improves
+  bool save_every_epoch = true;  // checkpoints/last.pt every epoch, epoch_<N>.pt every save_interval
+  bool export_policy = true;     // <out>/policy.pt at the end (task nav)
+};
+
+struct TrainSummary {
+  int epochs_run = 0;              // in this call
+  double best_mean_return = 0.0;   // highest 100-episode mean training return seen (the paper's "training reward");
+                                   // NaN when no episode finished
+  double final_mean_return = 0.0;  // at the last epoch (NaN when no episode finished)
+  double final_success_rate = 0.0;
+  double seconds = 0.0;            // wall time of the epochs, their checkpoints included
+  StageSeconds stages;      // summed over the epochs
+  double checkpoint_seconds = 0.0;  // writing checkpoints (in `seconds`)
+  std::string best_checkpoint;     // "" when none was written
+  // Validation (TrainConfig validation.interval > 0): checkpoints/best_val.pt, the policy with the most successes
+  // on the validation starts (then the higher mean return), "" when none; its epoch and result.
+  std::string best_val_checkpoint;
+  int best_val_epoch = -1, best_val_successes = 0, best_val_drones = 0;
+  double validation_seconds = 0.0;  // wall time of the validations (not in `seconds`)
+  std::string final_checkpoint;
+  std::string metrics_csv;
+};
+
+// Where the training time went (a Markdown table: stage, seconds, share of training + validation).
+std::string stage_breakdown(const TrainSummary& summary);
+
+// Runs epochs until trainer.epoch() == until_epoch: appends a row per epoch to <out_dir>/metrics.csv (which must
+// exist with its header), saves checkpoints under <out_dir>/checkpoints as the options say, shows the progress
+// line (a bar on a terminal, a line every 10 epochs otherwise). best.pt is written when the trainer's
+// 100-episode mean return beats what it was at the start of this call; with validation on (TrainConfig
+// validation.interval), best_val.pt whenever the validation result beats the best in validation.csv (a resumed
+// run keeps the rows up to its epoch). Writes no final.pt (train_run does).
+TrainSummary train_epochs(Trainer& trainer, int until_epoch, const std::string& out_dir,
+                          const TrainOptions& options);
+
+// Everything `gradnav train` does: <out_dir>/config.yaml (= config_text), metrics.csv, checkpoints
+// (init.pt at epoch 0, ..., final.pt), policy.pt; cfg.max_epochs epochs in all (a resumed run continues).
+TrainSummary train_run(const TrainConfig& cfg, const std::string& config_text, const std::string& out_dir,
+                       const TrainOptions& options);
+
+}  // namespace gradnav::learn

@@ -1,0 +1,436 @@
+#include "learn/trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include "learn/checkpoint_io.h"
+#include "render/error.h"
+
+namespace gradnav::learn {
+
+namespace {
+
+constexpr std::size_t kStatWindow = 100;  // episodes in the running means (reference AverageMeter(1, 100))
+
+void set_lr(torch::optim::Optimizer& opt, double lr) {
+  for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+}
+
+// Global grad norm of parameters with gradients.
+double grad_norm(const std::vector<torch::Tensor>& params) {
+  double s = 0.0;
+  for (const auto& p : params)
+    if (p.grad().defined()) s += p.grad().pow(2).sum().item<double>();
+  return std::sqrt(s);
+}
+
+torch::Tensor deque_tensor(const std::deque<double>& d) {
+  std::vector<double> v(d.begin(), d.end());
+  return torch::tensor(v, torch::kFloat64);
+}
+std::deque<double> tensor_deque(const torch::Tensor& t) {
+  const torch::Tensor c = t.to(torch::kFloat64).contiguous();
+  return std::deque<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+double mean_of(const std::deque<double>& d) {
+  if (d.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double s = 0;
+  for (double x : d) s += x;
+  return s / double(d.size());
+}
+
+}  // namespace
+
+StageSeconds& StageSeconds::operator+=(const StageSeconds& o) {
+  render += o.render;
+  dynamics += o.dynamics;
+  collision += o.collision;
+  env_other += o.env_other;
+  encoder += o.encoder;
+  policy += o.policy;
+  actor_backward += o.actor_backward;
+  critic += o.critic;
+  cenet += o.cenet;
+  return *this;
+}
+
+namespace {
+const sim::StepTimings kNoTimings;
+const sim::StepTimings& timings_of(TrainEnv& env) { return env.nav() ? env.nav()->timings() : kNoTimings; }
+}  // namespace
+
+EnvStageClock::EnvStageClock(TrainEnv& env) : env_(env) {
+  const sim::StepTimings& t = timings_of(env_);
+  render_ = t.render_s;
+  dynamics_ = t.dynamics_s;
+  collision_ = t.collision_s;
+  other_ = t.other_s;
+}
+
+void EnvStageClock::add_to(StageSeconds* out) const {
+  const sim::StepTimings& t = timings_of(env_);
+  out->render += t.render_s - render_;
+  out->dynamics += t.dynamics_s - dynamics_;
+  out->collision += t.collision_s - collision_;
+  out->env_other += t.other_s - other_;
+}
+
+double EnvStageClock::env_seconds() const {
+  StageSeconds s;
+  add_to(&s);
+  return s.sum();
+}
+
+void FaultCounter::add(const sim::StepResult& step, const torch::Tensor& reward) {
+  for (const sim::EpisodeSummary& s : step.finished) {
+    if (s.reason == sim::Termination::kNonFinite) ++nonfinite_state;
+    else if (s.reason == sim::Termination::kSpeed) ++speed;
+  }
+  nonfinite_rewards += int(step.nonfinite_rewards);
+  if (reward.defined()) nonfinite_rewards += int(torch::isfinite(reward.detach()).logical_not().sum().item<int64_t>());
+}
+
+void FaultCounter::report(EpochStats* st, int* diverged_total, int* nonfinite_rewards_total) const {
+  *diverged_total += diverged();
+  *nonfinite_rewards_total += nonfinite_rewards;
+  st->diverged = diverged();
+  st->diverged_nonfinite = nonfinite_state;
+  st->diverged_speed = speed;
+  st->diverged_total = *diverged_total;
+  st->nonfinite_rewards = nonfinite_rewards;
+  st->nonfinite_rewards_total = *nonfinite_rewards_total;
+}
+
+// ------------------------------------------------------------------------------------------------ TrainerBase
+
+double TrainerBase::now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+TrainerBase::TrainerBase(const TrainConfig& config, TrainEnv& env)
+    : cfg_(config), env_(&env), obs_dim_(env.obs_dim()), priv_dim_(env.privileged_dim()) {
+  torch::set_num_threads(cfg_.num_threads);
+  torch::manual_seed(cfg_.seed);
+}
+
+TrainerBase::~TrainerBase() = default;
+
+void TrainerBase::init_agent(const std::function<void()>& before_cenet) {
+  agent_ = std::make_unique<Agent>(cfg_, obs_dim_, before_cenet);
+  actor_opt_ = make_optimizer(agent_->actor_parameters(), cfg_.actor_lr, cfg_.weight_decay);
+  cenet_opt_ = make_optimizer(agent_->cenet->parameters(), cfg_.cenet_lr, cfg_.cenet_weight_decay);
+  gen_ = at::make_generator<at::CPUGeneratorImpl>(cfg_.seed);
+  for (const auto& [key, m] : agent_->modules()) register_module(key, m);
+  register_optimizer("actor_opt", actor_opt_.get(), cfg_.actor_lr);
+  register_optimizer("cenet_opt", cenet_opt_.get(), cfg_.cenet_lr);
+}
+
+std::unique_ptr<torch::optim::AdamW> TrainerBase::make_optimizer(const std::vector<torch::Tensor>& params, double lr,
+                                                                 double weight_decay) const {
+  return std::make_unique<torch::optim::AdamW>(
+      params, torch::optim::AdamWOptions(lr).betas({cfg_.beta1, cfg_.beta2}).weight_decay(weight_decay));
+}
+
+void TrainerBase::set_env(TrainEnv& env, int schedule_epochs) {
+  if (env.obs_dim() != obs_dim_ || env.privileged_dim() != priv_dim_)
+    throw Error("set_env: the new env's observation sizes (" + std::to_string(env.obs_dim()) + ", " +
+                std::to_string(env.privileged_dim()) + ") differ from the trainer's (" + std::to_string(obs_dim_) +
+                ", " + std::to_string(priv_dim_) + ")");
+  env_ = &env;
+  started_ = false;
+  schedule_start_ = epoch_;
+  schedule_length_ = std::max(0, schedule_epochs);
+  ep_returns_.clear();
+  ep_lengths_.clear();
+  ep_success_.clear();
+  best_return_ = -1e300;
+}
+
+void TrainerBase::begin_rollout(double* encoder_s) {
+  const PolicyInputs& in = agent_->inputs();
+  const int64_t N = env_->num_envs();
+  if (!started_) {
+    cur_ = in.view(env_->reset());
+    sim::ScopedTimer enc(encoder_s);
+    const torch::Tensor f = agent_->step_features(cur_, &e_cur_);
+    hist_ = Agent::push(agent_->new_history(N), f);
+    lpf_prev_ = torch::zeros({N, 4});
+    fresh_ = torch::ones({N}, torch::kBool);
+    started_ = true;
+  }
+  env_->detach();
+  // Keep the images/features of the carried observation; take the detached tensors from the env.
+  const sim::Observation& o = env_->observation();
+  cur_.obs = in.obs(o.obs);
+  cur_.privileged = o.privileged;
+  // A trained projection changed since e_cur_ was computed: recompute it (fresh graph to the new weights).
+  if (agent_->train_projection() && cur_.rgb.defined()) {
+    sim::ScopedTimer enc(encoder_s);
+    e_cur_ = agent_->embed(cur_);
+  }
+}
+
+TrainerBase::Epoch TrainerBase::start_epoch(bool rollout_without_grad) {
+  Epoch ep(*env_);
+  torch::set_num_threads(cfg_.num_threads);
+  {
+    const torch::AutoGradMode mode(!rollout_without_grad && torch::GradMode::is_enabled());
+    begin_rollout(&ep.encoder_s);
+  }
+  apply_lr();
+  ep.mean = agent_->obs_rms->mean.clone();
+  ep.var = agent_->obs_rms->var.clone();
+  return ep;
+}
+
+torch::Tensor TrainerBase::normalize_input(const Epoch& ep, const torch::Tensor& x) const {
+  return cfg_.obs_rms ? RunningMeanStdImpl::normalize_with(x, ep.mean, ep.var) : x;
+}
+
+void TrainerBase::end_rollout(Epoch& ep, EpochStats* st) const {
+  ep.env_clock.add_to(&st->stages);
+  st->stages.encoder = ep.encoder_s;
+  ep.t_stage = now_s();
+  st->stages.policy = std::max(0.0, ep.t_stage - ep.t0 - ep.env_clock.env_seconds() - ep.encoder_s);
+}
+
+void TrainerBase::lap(Epoch& ep, double* slot) {
+  const double t = now_s();
+  *slot = t - ep.t_stage;
+  ep.t_stage = t;
+}
+
+void TrainerBase::keep_cenet_pairs(const sim::StepResult& res, const torch::Tensor& done,
+                                   std::vector<torch::Tensor>* histories, std::vector<torch::Tensor>* targets) const {
+  const torch::Tensor keep = done.logical_not().nonzero().squeeze(1);
+  histories->push_back(hist_.index_select(0, keep));
+  targets->push_back(res.final.obs.detach().to(torch::kFloat).index_select(0, keep));
+}
+
+double TrainerBase::lr_now(double lr0) const { return cfg_.lr_at(lr0, epoch_ - schedule_start_, schedule_length_); }
+
+void TrainerBase::apply_lr() {
+  for (const RegisteredOptimizer& o : optimizers_) set_lr(*o.opt, lr_now(o.lr0));
+}
+
+sim::StepResult TrainerBase::env_step(const torch::Tensor& a_f) {
+  sim::StepResult res = env_->step(a_f);
+  res.next = agent_->inputs().view(res.next);
+  res.final = agent_->inputs().view(res.final);
+  return res;
+}
+
+torch::Tensor TrainerBase::final_embedding(const sim::StepResult& res, const torch::Tensor& done, bool any_done,
+                                           const torch::Tensor& e_next) const {
+  VisualEncoder visual = agent_->visual;
+  if (!any_done || !res.final.rgb.defined() || !visual->features) return e_next;
+  const torch::Tensor idx = done.nonzero().squeeze(1);
+  return e_next.index_copy(0, idx, visual->forward(res.final.rgb.index_select(0, idx)));
+}
+
+void TrainerBase::next_step(const torch::Tensor& hist_cont, const torch::Tensor& f_next, const torch::Tensor& e_next,
+                            const sim::StepResult& res, const torch::Tensor& done, bool any_done,
+                            const torch::Tensor& a_f) {
+  const int64_t N = done.size(0);
+  hist_ = any_done ? torch::where(done.view({N, 1, 1}), Agent::push(agent_->new_history(N), f_next), hist_cont)
+                   : hist_cont;
+  for (const sim::EpisodeSummary& s : res.finished) {
+    ep_returns_.push_back(s.episode_return);
+    ep_lengths_.push_back(double(s.length));
+    ep_success_.push_back(s.success ? 1.0 : 0.0);
+    if (ep_returns_.size() > kStatWindow) {
+      ep_returns_.pop_front();
+      ep_lengths_.pop_front();
+      ep_success_.pop_front();
+    }
+    ++episodes_;
+  }
+  e_cur_ = e_next;
+  cur_ = res.next;
+  fresh_ = done;
+  lpf_prev_ = a_f.detach();
+}
+
+void TrainerBase::actor_update(torch::Tensor& loss_sum, Epoch& ep, EpochStats* st) {
+  torch::Tensor loss = loss_sum / double(cfg_.horizon * env_->num_envs());
+  loss_sum = torch::Tensor();
+  st->actor_loss = loss.item<double>();
+  actor_opt_->zero_grad();
+  const std::vector<torch::Tensor> params = agent_->actor_parameters();
+  bool ok = std::isfinite(st->actor_loss);
+  if (ok) {
+    loss.backward();
+    st->grad_norm = grad_norm(params);
+    ok = std::isfinite(st->grad_norm) && st->grad_norm <= 1e6;
+  }
+  if (ok) {
+    torch::nn::utils::clip_grad_norm_(params, cfg_.grad_norm);
+    actor_opt_->step();
+  } else {
+    actor_opt_->zero_grad();
+    st->skipped = true;
+    ++skipped_;
+  }
+  lap(ep, &st->stages.actor_backward);
+}
+
+void TrainerBase::cenet_update(const std::vector<torch::Tensor>& histories, const std::vector<torch::Tensor>& targets,
+                               Epoch& ep, EpochStats* st) {
+  struct Lap {
+    Epoch& ep;
+    EpochStats* st;
+    ~Lap() { TrainerBase::lap(ep, &st->stages.cenet); }
+  } lap_at_exit{ep, st};
+  if (!cfg_.cenet_enabled || cfg_.cenet_iterations <= 0) return;
+  const torch::Tensor H = torch::cat(histories, 0), O = torch::cat(targets, 0);
+  if (H.size(0) == 0) return;
+  CENet cenet = agent_->cenet;
+  for (int it = 0; it < cfg_.cenet_iterations; ++it) {
+    const CENetImpl::Out out = cenet->forward(H, true, gen_);
+    const torch::Tensor l = CENetImpl::loss(out, O, cfg_.kl_weight, &st->cenet_recon, &st->cenet_kl);
+    st->cenet_loss = l.item<double>();
+    cenet_opt_->zero_grad();
+    if (!std::isfinite(st->cenet_loss)) break;
+    l.backward();
+    torch::nn::utils::clip_grad_norm_(cenet->parameters(), 1.0);
+    cenet_opt_->step();
+  }
+}
+
+void TrainerBase::finish_epoch(EpochStats* st, const Epoch& ep, double reward_sum, const FaultCounter& faults) {
+  const double t0 = ep.t0;
+  const double steps = double(cfg_.horizon) * double(env_->num_envs());
+  ++epoch_;
+  st->epoch = epoch_;
+  st->skipped_total = skipped_;
+  st->mean_return = mean_of(ep_returns_);
+  st->mean_length = mean_of(ep_lengths_);
+  st->success_rate = mean_of(ep_success_);
+  st->episodes = episodes_;
+  st->lr = cfg_.lr_at(cfg_.actor_lr, epoch_ - 1 - schedule_start_, schedule_length_);
+  st->mean_step_reward = reward_sum / steps;
+  faults.report(st, &diverged_total_, &nonfinite_rewards_total_);
+  st->seconds = now_s() - t0;
+  st->fps = steps / std::max(1e-9, st->seconds);
+  if (!ep_returns_.empty() && st->mean_return > best_return_) best_return_ = st->mean_return;
+}
+
+// ------------------------------------------------------------------------------------------------ checkpoints
+
+void TrainerBase::save(const std::string& path) const {
+  checkpoint::Writer w;
+  for (const auto& [key, m] : modules_) w.module(key, *m);
+  for (const RegisteredOptimizer& o : optimizers_) w.optimizer(o.key, *o.opt);
+  w.text("algorithm", algorithm());
+  w.tensor("dims", torch::tensor({obs_dim_, priv_dim_, int64_t(cfg_.embedding), int64_t(cfg_.latent),
+                                  int64_t(cfg_.history)}));
+  w.tensor("counters", torch::tensor({int64_t(epoch_), int64_t(skipped_), int64_t(episodes_), int64_t(started_)}));
+  w.tensor("best_return", torch::tensor({best_return_}, torch::kFloat64));
+  w.tensor("ep_returns", deque_tensor(ep_returns_));
+  w.tensor("ep_lengths", deque_tensor(ep_lengths_));
+  w.tensor("ep_success", deque_tensor(ep_success_));
+  w.tensor("gen_state", gen_.get_state());
+  w.tensor("fault_totals", torch::tensor({int64_t(diverged_total_), int64_t(nonfinite_rewards_total_)}));
+  w.text("config_yaml", config_text_);
+  w.tensor("schedule", torch::tensor({int64_t(schedule_start_), int64_t(schedule_length_)}));
+  const std::vector<at::Tensor> env_state = env_->state_tensors();
+  const bool carry = started_ && !env_state.empty();
+  w.tensor("carry", torch::tensor({int64_t(carry), int64_t(env_state.size())}));
+  if (carry) {
+    for (std::size_t k = 0; k < env_state.size(); ++k) w.tensor("env_state_" + std::to_string(k), env_state[k]);
+    w.tensor("hist", hist_);
+    w.tensor("e_cur", e_cur_);
+    w.tensor("lpf_prev", lpf_prev_);
+    w.tensor("fresh", fresh_.to(torch::kUInt8));
+    if (cur_.rgb.defined()) w.tensor("cur_rgb", cur_.rgb);
+  }
+  w.save(path);
+}
+
+void TrainerBase::load(const std::string& path) {
+  checkpoint::guarded(path, [&] {
+    checkpoint::Reader ar(path);
+    std::string algo = "shac";  // absent in checkpoints written before BPTT and PPO saved theirs
+    ar.try_text("algorithm", &algo);
+    if (algo != algorithm())
+      throw Error(path + ": a " + algo + " checkpoint, not one of this trainer (" + algorithm() + ")");
+    ar.check_dims(obs_dim_, cfg_.embedding, cfg_.latent, cfg_.history, priv_dim_);
+    for (const auto& [key, m] : modules_) ar.module(key, *m);
+    for (const RegisteredOptimizer& o : optimizers_) ar.optimizer(o.key, *o.opt);
+    const torch::Tensor counters = ar.tensor("counters");
+    if (counters.dim() != 1 || counters.numel() < 3) throw Error(path + ": malformed checkpoint ('counters')");
+    epoch_ = int(counters[0].item<int64_t>());
+    skipped_ = int(counters[1].item<int64_t>());
+    episodes_ = int(counters[2].item<int64_t>());
+    best_return_ = ar.tensor("best_return").item<double>();
+    ep_returns_ = tensor_deque(ar.tensor("ep_returns"));
+    ep_lengths_ = tensor_deque(ar.tensor("ep_lengths"));
+    ep_success_ = tensor_deque(ar.tensor("ep_success"));
+    gen_.set_state(ar.tensor("gen_state"));
+    torch::Tensor t;
+    schedule_start_ = schedule_length_ = 0;  // absent in checkpoints written before set_env existed
+    if (ar.try_tensor("schedule", &t) && t.numel() == 2) {
+      schedule_start_ = int(t[0].item<int64_t>());
+      schedule_length_ = int(t[1].item<int64_t>());
+    }
+    diverged_total_ = nonfinite_rewards_total_ = 0;  // absent before the fault counts existed
+    if (ar.try_tensor("fault_totals", &t)) {
+      if (t.dim() != 1 || t.numel() != 2) throw Error(path + ": malformed checkpoint ('fault_totals')");
+      diverged_total_ = int(t[0].item<int64_t>());
+      nonfinite_rewards_total_ = int(t[1].item<int64_t>());
+    }
+    const torch::Tensor carry = ar.tensor("carry");
+    if (carry.dim() != 1 || carry.numel() != 2) throw Error(path + ": malformed checkpoint ('carry')");
+    started_ = false;
+    env_restored_ = false;
+    if (carry[0].item<int64_t>() == 0) return;
+    const int64_t count = carry[1].item<int64_t>();
+    if (count < 0 || count > 1024)
+      throw Error(path + ": malformed checkpoint ('carry' lists " + std::to_string(count) + " env state tensors)");
+    std::vector<at::Tensor> env_state(static_cast<std::size_t>(count));
+    for (std::size_t k = 0; k < env_state.size(); ++k) env_state[k] = ar.tensor("env_state_" + std::to_string(k));
+    // The rollout carry-over, checked before the env is touched: training would index into it.
+    const int64_t N = env_->num_envs();
+    const torch::Tensor hist = ar.tensor("hist"), e_cur = ar.tensor("e_cur");
+    const torch::Tensor lpf_prev = ar.tensor("lpf_prev"), fresh = ar.tensor("fresh");
+    auto expect = [&](const torch::Tensor& x, torch::ScalarType type, std::vector<int64_t> shape, const char* key) {
+      if (x.scalar_type() == type && x.sizes() == torch::IntArrayRef(shape)) return;
+      throw Error(path + ": malformed checkpoint ('" + key + "' is " + c10::toString(x.scalar_type()) + " " +
+                  c10::str(x.sizes()) + ", expected " + c10::toString(type) + " " +
+                  c10::str(torch::IntArrayRef(shape)) + ")");
+    };
+    if (hist.dim() != 3 || hist.size(0) != N) return;  // saved with another num_envs: the envs start afresh
+    expect(hist, torch::kFloat, {N, int64_t(cfg_.history), agent_->step_dim()}, "hist");
+    expect(e_cur, torch::kFloat, {N, int64_t(cfg_.embedding)}, "e_cur");
+    expect(lpf_prev, torch::kFloat, {N, 4}, "lpf_prev");
+    expect(fresh, torch::kUInt8, {N}, "fresh");
+    try {
+      if (!env_->load_state_tensors(env_state)) return;
+    } catch (const Error& e) {
+      throw Error(path + ": " + e.what());
+    }
+    env_restored_ = true;
+    hist_ = hist;
+    e_cur_ = e_cur;
+    lpf_prev_ = lpf_prev;
+    fresh_ = fresh.to(torch::kBool);
+    cur_ = agent_->inputs().view(env_->observation());
+    if (!cur_.rgb.defined()) {
+      torch::Tensor rgb;
+      if (ar.try_tensor("cur_rgb", &rgb)) cur_.rgb = rgb;
+    }
+    started_ = true;
+  });
+}
+
+std::string Trainer::read_config_text(const std::string& path) {
+  std::string text;
+  checkpoint::guarded(path, [&] { text = checkpoint::Reader(path).text("config_yaml"); });
+  return text;
+}
+
+}  // namespace gradnav::learn
