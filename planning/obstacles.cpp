@@ -33,17 +33,17 @@ ObstacleSet extract_obstacles(const GaussianCloud& cloud, const ObstacleOptions&
   set.num_gaussians = cloud.size();
   set.ellipsoids.reserve(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
-    if (cloud.opacity(i) < o.min_opacity) {
+    const Solidity solid = solidity(cloud, i, o);
+    if (solid == Solidity::kTooFaint) {
       ++set.num_dropped_opacity;
       continue;
     }
-    const Eigen::Vector3f s = cloud.scale(i);
-    const float smax = s.maxCoeff();
-    if (!s.allFinite() || !cloud.means[i].allFinite() || !cloud.rotations[i].allFinite() ||
-        cloud.rotations[i].norm() < 1e-12f || smax < o.min_scale || smax > o.max_scale) {
+    // An ellipsoid also needs its axes.
+    if (solid != Solidity::kSolid || !cloud.rotations[i].allFinite() || cloud.rotations[i].norm() < 1e-12f) {
       ++set.num_dropped_size;
       continue;
     }
+    const Eigen::Vector3f s = cloud.scale(i);
     Ellipsoid e;
     e.center_W = cloud.means[i].cast<double>();
     e.R_WE = cloud.rotation(i).cast<double>().toRotationMatrix();

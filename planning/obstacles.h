@@ -1,5 +1,5 @@
-// Obstacle geometry from a Gaussian splat. Each Gaussian that is opaque enough and of a plausible size becomes a
-// solid ellipsoid: centre = mean, axes = its rotation, semi-axes = k_sigma * scale (clamped below by
+// Obstacle geometry from a Gaussian splat. Each Gaussian that planning/obstacle_model.h calls solid becomes an
+// ellipsoid: centre = mean, axes = its rotation, semi-axes = k_sigma * scale (clamped below by
 // min_radius so that flat "surfel" Gaussians, which make up walls and floors, stay thick enough for stable
 // distance queries). The room's floor, walls and ceiling are Gaussians like any other, so they are obstacles.
 // Everything is in the world frame W, metres.
@@ -12,14 +12,13 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "planning/obstacle_model.h"
 #include "render/gaussian_cloud.h"
 
 namespace gradnav::planning {
 
-struct ObstacleOptions {
-  double min_opacity = 0.5;  // activated opacity; fainter Gaussians (haze, floaters) are not solid
-  double min_scale = 0.0;    // m, largest sigma below this -> dropped (specks)
-  double max_scale = 2.0;    // m, largest sigma above this -> dropped (background blobs of a capture)
+// Which Gaussians are solid (the shared filter), and the ellipsoid each one becomes.
+struct ObstacleOptions : SolidGaussianFilter {
   double k_sigma = 2.0;      // semi-axis = k_sigma * sigma
   double min_radius = 0.01;  // m, lower clamp of each semi-axis
 };
@@ -37,7 +36,7 @@ struct ObstacleSet {
   std::vector<Ellipsoid> ellipsoids;
   std::size_t num_gaussians = 0;          // Gaussians considered
   std::size_t num_dropped_opacity = 0;    // below min_opacity
-  std::size_t num_dropped_size = 0;       // outside [min_scale, max_scale] or non-finite
+  std::size_t num_dropped_size = 0;       // outside [min_scale, max_scale], non-finite, or no rotation
   ObstacleOptions options;
 
   std::size_t size() const { return ellipsoids.size(); }

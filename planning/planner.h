@@ -13,6 +13,7 @@
 
 #include "planning/collision_world.h"
 #include "planning/distance_field.h"
+#include "planning/obstacle_model.h"
 #include "planning/obstacles.h"
 #include "planning/path_search.h"
 #include "planning/trajectory.h"
@@ -26,14 +27,14 @@ namespace gradnav::planning {
 struct PlanOptions {
   ObstacleOptions obstacles;
   DistanceFieldOptions field;
-  double drone_radius = 0.15;        // m
-  double margin = 0.05;              // m; required centre clearance = drone_radius + margin
+  double drone_radius = kPlanDroneRadius;  // m
+  double margin = kPlanMargin;              // m; required centre clearance = drone_radius + margin
   double search_slack = 0.05;        // m added to the clearance the path search demands of the distance field
   PathSearchOptions search;          // its `clearance` is set from the three values above
   TrajectoryOptOptions optimizer;    // its `clearance`, limits and output_dt are set from this struct
   double v_max = 2.0;                // m/s
   double a_max = 3.0;                // m/s^2
-  double waypoint_tolerance = 0.3;   // m
+  double waypoint_tolerance = kSuccessWaypointRadius;  // m
   bool pass_gate_centre = true;      // insert the gate centre into the route unless a waypoint is on it
   int max_attempts = 3;              // optimizer re-runs with stiffer penalties when validation fails
 };

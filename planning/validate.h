@@ -9,17 +9,18 @@
 #include <Eigen/Geometry>
 
 #include "planning/collision_world.h"
+#include "planning/obstacle_model.h"
 #include "planning/trajectory.h"
 #include "render/scene.h"
 
 namespace gradnav::planning {
 
 struct ValidationLimits {
-  double drone_radius = 0.15;        // m, the drone as a sphere
-  double margin = 0.05;              // m, required gap between that sphere and any obstacle
+  double drone_radius = kPlanDroneRadius;  // m, the drone as a sphere
+  double margin = kPlanMargin;              // m, required gap between that sphere and any obstacle
   double v_max = 2.0;                // m/s
   double a_max = 3.0;                // m/s^2
-  double waypoint_tolerance = 0.3;   // m, each route point must be passed this close, in order (paper IV-B)
+  double waypoint_tolerance = kSuccessWaypointRadius;  // m, each route point passed this close, in order
 };
 
 struct Violation {

@@ -144,9 +144,11 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
   }
   if (root.has("obstacles")) {
     const yaml::Reader r = root.child("obstacles");
-    r.check_keys({"min_opacity", "max_scale"});
+    r.check_keys({"min_opacity", "min_scale", "max_scale"});
     read(r, "min_opacity", &c.obstacles.min_opacity, 0.0, 1.0);
+    read(r, "min_scale", &c.obstacles.min_scale, 0.0, 1e4);
     read(r, "max_scale", &c.obstacles.max_scale, 1e-4, 1e4);
+    if (c.obstacles.min_scale >= c.obstacles.max_scale) r.fail("min_scale must lie below max_scale");
   }
   return c;
 }

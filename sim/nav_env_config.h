@@ -40,14 +40,17 @@
 //     waypoint_radius: 0.3  min_clearance: 0.2  end_on_goal: false
 //                                 # end_on_goal: end the episode (as a time-out, with success) once every
 //                                 # waypoint has been reached
-//   obstacles: {min_opacity: 0.5, max_scale: 2.0}    # which Gaussians' means are obstacle points
+//   obstacles: {min_opacity: 0.5, min_scale: 0.0, max_scale: 2.0}
+//                                 # which Gaussians are solid (planning/obstacle_model.h): their means are the
+//                                 # env's obstacle points, and the planned reference avoids their ellipsoids
 #pragma once
 
 #include <cstdint>
 #include <string>
 
+#include "planning/obstacle_model.h"
+#include "planning/planner.h"
 #include "render/yaml_util.h"
-#include "sim/obstacle_index.h"
 #include "sim/quad_config.h"
 
 namespace gradnav::sim {
@@ -84,8 +87,8 @@ struct TerminationConfig {
 };
 
 struct SuccessConfig {
-  double waypoint_radius = 0.3;
-  double min_clearance = 0.2;
+  double waypoint_radius = planning::kSuccessWaypointRadius;
+  double min_clearance = planning::kSuccessMinClearance;
   bool end_on_goal = false;
 };
 
@@ -128,7 +131,7 @@ struct NavEnvConfig {
   RewardConfig rewards;
   TerminationConfig termination;
   SuccessConfig success;
-  ObstaclePointOptions obstacles;
+  planning::SolidGaussianFilter obstacles;
 
   // Reads a mapping with the keys above (e.g. the `env` section of an experiment config). Relative paths
   // (a scene YAML, the reference CSV) are resolved against the folder of node.file.

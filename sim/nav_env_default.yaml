@@ -78,6 +78,7 @@ success:                      # paper Sec. IV-B
   waypoint_radius: 0.3
   min_clearance: 0.2
   end_on_goal: false
-obstacles:
+obstacles:                    # which Gaussians are solid: the env's obstacle points and the plan's ellipsoids
   min_opacity: 0.5
-  max_scale: 2.0
+  min_scale: 0.0              # m, largest sigma
+  max_scale: 2.0              # m, largest sigma

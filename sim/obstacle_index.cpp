@@ -9,15 +9,11 @@
 namespace gradnav::sim {
 
 std::vector<Eigen::Vector3f> obstacle_points_from_cloud(const GaussianCloud& cloud,
-                                                        const ObstaclePointOptions& options) {
+                                                        const planning::SolidGaussianFilter& filter) {
   std::vector<Eigen::Vector3f> points;
   points.reserve(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    if (cloud.opacity(i) < options.min_opacity) continue;
-    const float s = cloud.scale(i).maxCoeff();
-    if (!std::isfinite(s) || s > options.max_scale || !cloud.means[i].allFinite()) continue;
-    points.push_back(cloud.means[i]);
-  }
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (planning::solidity(cloud, i, filter) == planning::Solidity::kSolid) points.push_back(cloud.means[i]);
   return points;
 }
 

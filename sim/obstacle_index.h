@@ -1,5 +1,6 @@
 // Nearest-obstacle queries for the navigation environment: a KD-tree (nanoflann) over obstacle points, the
-// means of the splat's opaque Gaussians. Two queries, batched over environments (OpenMP-parallel only for
+// means of the splat's solid Gaussians (planning/obstacle_model.h says which are solid, and why the env uses
+// points where planning uses ellipsoids). Two queries, batched over environments (OpenMP-parallel only for
 // thousands of queries):
 //  - nearest: the closest point in any direction (collision termination at the drone radius, clearance for the
 //    success criterion);
@@ -17,18 +18,14 @@
 
 #include <Eigen/Core>
 
+#include "planning/obstacle_model.h"
 #include "render/gaussian_cloud.h"
 
 namespace gradnav::sim {
 
-struct ObstaclePointOptions {
-  double min_opacity = 0.5;  // fainter Gaussians (haze, floaters) are not obstacles
-  double max_scale = 2.0;    // m, largest sigma; bigger Gaussians (background blobs of a capture) are skipped
-};
-
-// Means of the Gaussians that count as solid.
+// Means of the Gaussians that `filter` calls solid.
 std::vector<Eigen::Vector3f> obstacle_points_from_cloud(const GaussianCloud& cloud,
-                                                        const ObstaclePointOptions& options = {});
+                                                        const planning::SolidGaussianFilter& filter = {});
 
 class ObstacleIndex {
  public:

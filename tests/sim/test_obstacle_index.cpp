@@ -1,9 +1,12 @@
-// KD-tree obstacle queries (sim/obstacle_index.h) against brute-force scans.
+// KD-tree obstacle queries (sim/obstacle_index.h) against brute-force scans, and the obstacle points against
+// planning's ellipsoids (one solid-Gaussian filter, planning/obstacle_model.h).
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <random>
+#include <tuple>
 
+#include "planning/obstacles.h"
 #include "sim/obstacle_index.h"
 
 using namespace gradnav::sim;
@@ -94,4 +97,30 @@ TEST_CASE("batched queries equal single queries; empty index reports none", "[si
   float de = 0;
   CHECK(empty.nearest(Vector3f::Zero(), &de) == -1);
   CHECK(de == ObstacleIndex::kNone);
+}
+
+TEST_CASE("the env's obstacle points are the centres of planning's ellipsoids: one filter decides what is solid",
+          "[sim][obstacles]") {
+  gradnav::GaussianCloud cloud;
+  const Eigen::Quaternionf level = Eigen::Quaternionf::Identity();
+  const Eigen::Vector3f grey(0.5f, 0.5f, 0.5f);
+  cloud.add({1, 0, 0}, Vector3f::Constant(0.05f), level, 0.9f, grey);   // solid
+  cloud.add({2, 0, 0}, Vector3f::Constant(0.05f), level, 0.2f, grey);   // haze: too faint
+  cloud.add({3, 0, 0}, Vector3f::Constant(3.0f), level, 0.9f, grey);    // a background blob: too large
+  cloud.add({4, 0, 0}, Vector3f::Constant(0.001f), level, 0.9f, grey);  // a speck
+  cloud.add({5, 0, 0}, Vector3f(0.3f, 0.01f, 0.2f), level, 0.6f, grey); // a flat surfel
+  for (const auto& [min_opacity, min_scale, max_scale] :
+       {std::tuple{0.5, 0.0, 2.0}, std::tuple{0.1, 0.0, 5.0}, std::tuple{0.7, 0.01, 2.0}}) {
+    gradnav::planning::ObstacleOptions o;
+    o.min_opacity = min_opacity;
+    o.min_scale = min_scale;
+    o.max_scale = max_scale;
+    const std::vector<Vector3f> points = obstacle_points_from_cloud(cloud, o);  // the env's filter is the same type
+    const gradnav::planning::ObstacleSet set = gradnav::planning::extract_obstacles(cloud, o);
+    INFO("min_opacity " << min_opacity << ", scale in [" << min_scale << ", " << max_scale << "]");
+    REQUIRE(points.size() == set.size());
+    for (std::size_t i = 0; i < points.size(); ++i) CHECK(points[i] == set.ellipsoids[i].center_W.cast<float>());
+  }
+  // The defaults keep the solid Gaussian, the speck and the surfel.
+  CHECK(obstacle_points_from_cloud(cloud).size() == 3);
 }
