@@ -45,7 +45,7 @@ Reader Reader::child(const std::string& key) const {
   return Reader{c, file, p};
 }
 
-void Reader::check_keys(std::initializer_list<const char*> allowed) const {
+void Reader::check_keys(const std::vector<const char*>& allowed) const {
   if (!node.IsMap()) fail("expected a mapping");
   std::set<std::string> seen;
   for (const auto& kv : node) {

@@ -25,7 +25,8 @@ struct Reader {
   bool has(const std::string& key) const;
   [[noreturn]] void fail(const std::string& message) const;
   // Throws if the mapping has a key not in `allowed`, or a key twice.
-  void check_keys(std::initializer_list<const char*> allowed) const;
+  void check_keys(std::initializer_list<const char*> allowed) const { check_keys(std::vector<const char*>(allowed)); }
+  void check_keys(const std::vector<const char*>& allowed) const;  // a list built at run time (from a table)
 
   double as_double() const;
   double as_double_in(double lo, double hi) const;  // inclusive range

@@ -16,6 +16,7 @@
 #include "render/error.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"
+#include "sim/reward_terms.h"
 
 namespace gradnav::sim {
 
@@ -36,9 +37,6 @@ at::Tensor rows_tensor(const std::vector<int64_t>& rows) {
 at::Tensor bool_tensor(const std::vector<uint8_t>& v) {
   return at::from_blob(const_cast<uint8_t*>(v.data()), {int64_t(v.size())}, at::kByte).to(at::kBool);
 }
-
-// Smooth |x|: its gradient stays defined at 0.
-at::Tensor smooth_norm(const at::Tensor& x, double eps2 = 1e-12) { return ((x * x).sum(1) + eps2).sqrt(); }
 
 // Nearest trajectory sample to p among [lo, hi).
 std::size_t nearest_sample(const planning::ReferenceTrajectory& ref, const Vector3d& p, std::size_t lo,
@@ -78,9 +76,11 @@ const char* termination_name(Termination t) {
 }
 
 const std::vector<std::string>& NavEnv::reward_term_names() {
-  static const std::vector<std::string> names{"survival",   "linear_velocity", "pose",          "height",
-                                              "action",     "action_rate",     "smoothness",    "yaw_alignment",
-                                              "waypoint",   "obstacle",        "out_of_map",    "ref_tracking"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (const RewardTerm& t : reward_terms()) v.push_back(t.name);
+    return v;
+  }();
   return names;
 }
 
@@ -561,6 +561,139 @@ bool NavEnv::load_state(const std::vector<at::Tensor>& t) {
 
 // ------------------------------------------------------------------------------------------------ step
 
+namespace {
+
+bool row_finite(const float* r) { return std::all_of(r, r + 13, [](float x) { return std::isfinite(x); }); }
+
+}  // namespace
+
+void NavEnv::update_progress(const std::vector<float>& s) {
+  const std::size_t W = waypoints_.size();
+  for (int64_t i = 0; i < cfg_.num_envs; ++i) {
+    const float* r = &s[13 * i];
+    if (row_finite(r)) {
+      const Vector3d p(r[0], r[1], r[2]);
+      std::size_t lo = ref_idx_[i] > kRefWindowBack ? ref_idx_[i] - kRefWindowBack : 0;
+      ref_idx_[i] = nearest_sample(reference_, p, lo, std::min(reference_.size(), ref_idx_[i] + kRefWindowAhead));
+      // Waypoints: success needs each reached within the radius, in order; the reward's "next" also moves on
+      // once the drone is past the waypoint's plane (rewards.waypoint_advance: passed, the paper's rule).
+      while (wp_reached_[i] < int(W) && (p - waypoints_[wp_reached_[i]]).norm() <= cfg_.success.waypoint_radius)
+        ++wp_reached_[i];
+      wp_next_[i] = std::max(wp_next_[i], wp_reached_[i]);
+      while (cfg_.rewards.waypoint_advance_on_pass && wp_next_[i] < int(W) &&
+             (p - waypoints_[wp_next_[i]]).dot(leg_dirs_[wp_next_[i]]) > 0.0)
+        ++wp_next_[i];
+      min_clearance_[i] = std::min(min_clearance_[i], double(clearance_[i]));
+    }
+    ++episode_step_[i];
+  }
+}
+
+std::vector<Termination> NavEnv::terminations(const std::vector<float>& s) const {
+  const Eigen::AlignedBox3d& B = spec_.bounds_W;
+  const TerminationConfig& tc = cfg_.termination;
+  std::vector<Termination> reason(cfg_.num_envs, Termination::kNone);
+  for (int64_t i = 0; i < cfg_.num_envs; ++i) {
+    const float* r = &s[13 * i];
+    const Vector3d p(r[0], r[1], r[2]), v(r[7], r[8], r[9]);
+    const double x_out = std::max({B.min().x() - p.x(), p.x() - B.max().x(), 0.0});
+    const double y_out = std::max({B.min().y() - p.y(), p.y() - B.max().y(), 0.0});
+    Termination& t = reason[i];
+    if (!row_finite(r)) t = Termination::kNonFinite;
+    else if (p.z() > tc.ceiling) t = Termination::kCeiling;
+    else if (p.z() < tc.floor) t = Termination::kFloor;
+    else if (v.norm() > tc.max_speed) t = Termination::kSpeed;
+    else if (x_out > tc.out_of_map || y_out > tc.out_of_map) t = Termination::kOutOfMap;
+    else if (tc.collision && clearance_[i] < tc.drone_radius) t = Termination::kCollision;
+    else if (episode_step_[i] >= cfg_.episode_length) t = Termination::kTimeLimit;
+    else if (cfg_.success.end_on_goal && wp_reached_[i] == int(waypoints_.size())) t = Termination::kGoalReached;
+  }
+  return reason;
+}
+
+RewardInputs NavEnv::reward_inputs(const std::vector<int>& rewarded, const at::Tensor& terminated, const at::Tensor& u,
+                                   const at::Tensor& u_prev, const at::Tensor& u_prev2) const {
+  const int64_t n = cfg_.num_envs;
+  // The per-env constants, detached, in float32 like the state they were found from:
+  // w_next(3) cone point(3) p_ref(3) v_ref(3) has_cone(1).
+  std::vector<float> consts(n * 13);
+  for (int64_t i = 0; i < n; ++i) {
+    float* c = &consts[13 * i];
+    const Vector3d& w_next = rewarded_waypoint(waypoints_, rewarded[i]);
+    for (int a = 0; a < 3; ++a) c[a] = float(w_next[a]);
+    if (cone_idx_[i] >= 0) {
+      const Vector3f& x = obstacles_->points()[cone_idx_[i]];
+      for (int a = 0; a < 3; ++a) c[3 + a] = x[a];
+      c[12] = 1.0f;
+    }
+    const planning::TrajectorySample& ref = reference_.samples[ref_idx_[i]];
+    for (int a = 0; a < 3; ++a) {
+      c[6 + a] = float(ref.p_W[a]);
+      c[9 + a] = float(ref.v_W[a]);
+    }
+  }
+  // A copy: `consts` ends with this function.
+  const at::Tensor C = at::from_blob(consts.data(), {n, 13}, at::kFloat).to(dtype(), false, /*copy=*/true);
+  RewardInputs in;
+  in.p_W = state_.p_W;
+  in.v_W = state_.v_W;
+  in.q_WB = state_.q_WB;
+  in.u = u;
+  in.u_prev = u_prev;
+  in.u_prev2 = u_prev2;
+  in.hover_thrust = params_.hover_thrust();
+  in.q0_WB = q0_;
+  in.terminated = terminated;
+  in.w_next_W = C.narrow(1, 0, 3);
+  in.cone_point_W = C.narrow(1, 3, 3);
+  in.has_cone = C.select(1, 12) > 0.5f;
+  in.p_ref_W = C.narrow(1, 6, 3);
+  in.v_ref_W = C.narrow(1, 9, 3);
+  in.target_height = target_height_;
+  in.bounds_W = spec_.bounds_W;
+  in.position_gain = cfg_.reference.position_gain;
+  in.rewards = &cfg_.rewards;
+  return in;
+}
+
+void NavEnv::finish_episodes(const std::vector<Termination>& reason, StepResult* result) {
+  const int64_t n = cfg_.num_envs;
+  const at::Tensor reward_cpu = result->reward.detach().to(at::kDouble).contiguous();
+  const double* rw = reward_cpu.data_ptr<double>();
+  std::vector<int64_t> done_rows;
+  for (int64_t i = 0; i < n; ++i) {
+    episode_return_[i] += rw[i];
+    if (reason[i] == Termination::kNone) continue;
+    done_rows.push_back(i);
+    EpisodeSummary e;
+    e.env = int(i);
+    e.length = episode_step_[i];
+    e.episode_return = episode_return_[i];
+    e.reason = reason[i];
+    e.waypoints_reached = wp_reached_[i];
+    e.num_waypoints = int(waypoints_.size());
+    e.min_clearance = min_clearance_[i];
+    e.success = !is_early_termination(reason[i]) && wp_reached_[i] == e.num_waypoints &&
+                min_clearance_[i] >= cfg_.success.min_clearance;
+    result->finished.push_back(e);
+  }
+  if (!done_rows.empty()) {
+    reset_rows(done_rows);
+    render_rows(done_rows, false);
+    std::vector<uint8_t> done(n, 0);
+    for (int64_t i : done_rows) done[i] = 1;
+    const at::Tensor done_mask = bool_tensor(done);
+    // Only the reset rows take the new observation, so the others' o_{t+1} is the same in `final` and `next`.
+    const Observation fresh = build_observation();
+    const at::Tensor m = done_mask.reshape({-1, 1});
+    obs_.obs = at::where(m, fresh.obs, result->final.obs);
+    obs_.privileged = at::where(m, fresh.privileged, result->final.privileged);
+    obs_.rgb = rgb_;
+    obs_.depth = depth_;
+  }
+  result->next = obs_;
+}
+
 StepResult NavEnv::step(const at::Tensor& action_in) {
   const auto t_start = std::chrono::steady_clock::now();
   const double other_before = timings_.dynamics_s + timings_.render_s + timings_.collision_s;
@@ -586,117 +719,22 @@ StepResult NavEnv::step(const at::Tensor& action_in) {
   query_rows(all);
   render_rows(all, true);
 
-  // ---- per-env progress and terminations (CPU, detached)
+  // Progress and terminations (CPU, detached). The waypoint rewarded this step is the one being approached.
   const std::vector<float> s = detached_state();
-  const std::size_t W = waypoints_.size();
-  std::vector<float> consts(int64_t(n) * 13);  // w_next(3) cone point(3) p_ref(3) v_ref(3) has_cone(1)
+  const std::vector<int> rewarded = wp_next_;
+  update_progress(s);
+  const std::vector<Termination> reason = terminations(s);
   std::vector<uint8_t> terminated(n, 0), truncated(n, 0);
-  std::vector<Termination> reason(n, Termination::kNone);
-  const Eigen::AlignedBox3d& B = spec_.bounds_W;
-  const TerminationConfig& tc = cfg_.termination;
   for (int64_t i = 0; i < n; ++i) {
-    const float* r = &s[13 * i];
-    const Vector3d p(r[0], r[1], r[2]), v(r[7], r[8], r[9]);
-    float* c = &consts[13 * i];
-    // The waypoint rewarded this step is the one being approached; progress is updated after.
-    const Vector3d& w_next = rewarded_waypoint(waypoints_, wp_next_[i]);
-    for (int a = 0; a < 3; ++a) c[a] = float(w_next[a]);
-    if (cone_idx_[i] >= 0) {
-      const Vector3f& x = obstacles_->points()[cone_idx_[i]];
-      for (int a = 0; a < 3; ++a) c[3 + a] = x[a];
-      c[12] = 1.0f;
-    }
-    const bool finite = std::all_of(r, r + 13, [](float x) { return std::isfinite(x); });
-    if (finite) {
-      std::size_t lo = ref_idx_[i] > kRefWindowBack ? ref_idx_[i] - kRefWindowBack : 0;
-      ref_idx_[i] = nearest_sample(reference_, p, lo, std::min(reference_.size(), ref_idx_[i] + kRefWindowAhead));
-    }
-    const planning::TrajectorySample& ref = reference_.samples[ref_idx_[i]];
-    for (int a = 0; a < 3; ++a) {
-      c[6 + a] = float(ref.p_W[a]);
-      c[9 + a] = float(ref.v_W[a]);
-    }
-    // Waypoints: success needs each reached within the radius, in order; the reward's "next" also moves on
-    // once the drone is past the waypoint's plane (rewards.waypoint_advance: passed, the paper's rule).
-    if (finite) {
-      while (wp_reached_[i] < int(W) && (p - waypoints_[wp_reached_[i]]).norm() <= cfg_.success.waypoint_radius)
-        ++wp_reached_[i];
-      wp_next_[i] = std::max(wp_next_[i], wp_reached_[i]);
-      while (cfg_.rewards.waypoint_advance_on_pass && wp_next_[i] < int(W) &&
-             (p - waypoints_[wp_next_[i]]).dot(leg_dirs_[wp_next_[i]]) > 0.0)
-        ++wp_next_[i];
-      min_clearance_[i] = std::min(min_clearance_[i], double(clearance_[i]));
-    }
-    ++episode_step_[i];
-    const double x_out = std::max({B.min().x() - p.x(), p.x() - B.max().x(), 0.0});
-    const double y_out = std::max({B.min().y() - p.y(), p.y() - B.max().y(), 0.0});
-    Termination t = Termination::kNone;
-    if (!finite) t = Termination::kNonFinite;
-    else if (p.z() > tc.ceiling) t = Termination::kCeiling;
-    else if (p.z() < tc.floor) t = Termination::kFloor;
-    else if (v.norm() > tc.max_speed) t = Termination::kSpeed;
-    else if (x_out > tc.out_of_map || y_out > tc.out_of_map) t = Termination::kOutOfMap;
-    else if (tc.collision && clearance_[i] < tc.drone_radius) t = Termination::kCollision;
-    else if (episode_step_[i] >= cfg_.episode_length) t = Termination::kTimeLimit;
-    else if (cfg_.success.end_on_goal && wp_reached_[i] == int(W)) t = Termination::kGoalReached;
-    reason[i] = t;
-    terminated[i] = is_early_termination(t);
-    truncated[i] = t == Termination::kTimeLimit || t == Termination::kGoalReached;
+    terminated[i] = is_early_termination(reason[i]);
+    truncated[i] = reason[i] == Termination::kTimeLimit || reason[i] == Termination::kGoalReached;
   }
 
-  // ---- rewards (tensors, differentiable w.r.t. the state)
-  const RewardConfig& rc = cfg_.rewards;
-  const auto dt = dtype();
-  const at::Tensor C = at::from_blob(consts.data(), {n, 13}, at::kFloat).to(dt);
-  const at::Tensor w_next = C.narrow(1, 0, 3), cone_pt = C.narrow(1, 3, 3), p_ref = C.narrow(1, 6, 3);
-  const at::Tensor v_ref = C.narrow(1, 9, 3), has_cone = C.select(1, 12) > 0.5f;
+  // Rewards (tensors, differentiable w.r.t. the state): the reward table's weighted terms, summed in its order.
   const at::Tensor term_mask = bool_tensor(terminated);
-  const at::Tensor p = state_.p_W, v = state_.v_W, q = state_.q_WB;
-
+  const RewardInputs in = reward_inputs(rewarded, term_mask, u, u_prev, u_prev2);
   std::vector<at::Tensor> terms;
-  terms.push_back(rc.survival * (1.0 - term_mask.to(dt)));
-  terms.push_back(rc.linear_velocity * (v * v).sum(1));
-  const at::Tensor q0 = q0_.expand_as(q);
-  terms.push_back(rc.pose * at::minimum(smooth_norm(q - q0), smooth_norm(q + q0)));
-  if (rc.target_height_from_reference)
-    terms.push_back(rc.height * (p.select(1, 2) - p_ref.select(1, 2)).pow(2));
-  else
-    terms.push_back(rc.height * (p.select(1, 2) - target_height_).pow(2));
-  const at::Tensor thrust_dev = u.narrow(1, 3, 1) - params_.hover_thrust();
-  terms.push_back(rc.action * ((u.narrow(1, 0, 3) * u.narrow(1, 0, 3)).sum(1) + thrust_dev.squeeze(1).pow(2)));
-  const at::Tensor du = u - u_prev, ddu = u - 2.0 * u_prev + u_prev2;
-  terms.push_back(rc.action_rate * (du * du).sum(1));
-  terms.push_back(rc.smoothness * (ddu * ddu).sum(1));
-  {
-    const double eps2 = rc.velocity_eps * rc.velocity_eps;
-    const at::Tensor v_xy = v.narrow(1, 0, 2);
-    const at::Tensor v_hat = v_xy / ((v_xy * v_xy).sum(1, true) + eps2).sqrt();
-    const at::Tensor x_B = body_x_axis(q).narrow(1, 0, 2);
-    const at::Tensor heading = x_B / ((x_B * x_B).sum(1, true) + 1e-6).sqrt();
-    terms.push_back(rc.yaw_alignment * (v_hat * heading).sum(1));
-  }
-  terms.push_back(rc.waypoint * at::exp(-smooth_norm(p - w_next)));
-  {
-    const at::Tensor d = smooth_norm(p - cone_pt).clamp_max(rc.obstacle_threshold);
-    terms.push_back(rc.obstacle * at::where(has_cone, d, at::full_like(d, rc.obstacle_threshold)));
-  }
-  {
-    const at::Tensor lo = at::tensor({B.min().x(), B.min().y()}, at::kDouble).to(dt);
-    const at::Tensor hi = at::tensor({B.max().x(), B.max().y()}, at::kDouble).to(dt);
-    const at::Tensor xy = p.narrow(1, 0, 2);
-    const at::Tensor out = at::relu(lo - xy) + at::relu(xy - hi);
-    terms.push_back(rc.out_of_map * (out * out).sum(1));
-  }
-  {
-    const double eps2 = rc.velocity_eps * rc.velocity_eps;
-    const at::Tensor v_des = v_ref + cfg_.reference.position_gain * (p_ref - p);
-    const at::Tensor v_des_norm = smooth_norm(v_des);
-    const at::Tensor d_hat = v_des / v_des_norm.clamp_min(1e-6).unsqueeze(1);
-    const at::Tensor v_hat = v / ((v * v).sum(1, true) + eps2).sqrt();
-    const at::Tensor r = smooth_norm(v_hat - d_hat);
-    // No desired direction at the end of the trajectory, hovering on its last point.
-    terms.push_back(rc.ref_tracking * at::where(v_des_norm.detach() > 1e-3, r, at::zeros_like(r)));
-  }
+  for (const RewardTerm& t : reward_terms()) terms.push_back(cfg_.rewards.*t.weight * t.value(in));
   const at::Tensor stacked = at::stack(terms, 1);
   const at::Tensor raw_reward = stacked.sum(1);
   StepResult result;
@@ -708,41 +746,7 @@ StepResult NavEnv::step(const at::Tensor& action_in) {
 
   obs_ = build_observation();
   result.final = obs_;
-
-  // ---- episode ends: summaries, automatic reset, re-observation of the reset envs
-  const at::Tensor reward_cpu = result.reward.detach().to(at::kDouble).contiguous();
-  const double* rw = reward_cpu.data_ptr<double>();
-  std::vector<int64_t> done_rows;
-  for (int64_t i = 0; i < n; ++i) {
-    episode_return_[i] += rw[i];
-    if (reason[i] == Termination::kNone) continue;
-    done_rows.push_back(i);
-    EpisodeSummary e;
-    e.env = int(i);
-    e.length = episode_step_[i];
-    e.episode_return = episode_return_[i];
-    e.reason = reason[i];
-    e.waypoints_reached = wp_reached_[i];
-    e.num_waypoints = int(W);
-    e.min_clearance = min_clearance_[i];
-    e.success = !terminated[i] && wp_reached_[i] == int(W) && min_clearance_[i] >= cfg_.success.min_clearance;
-    result.finished.push_back(e);
-  }
-  if (!done_rows.empty()) {
-    reset_rows(done_rows);
-    render_rows(done_rows, false);
-    std::vector<uint8_t> done(n, 0);
-    for (int64_t i : done_rows) done[i] = 1;
-    const at::Tensor done_mask = bool_tensor(done);
-    // Only the reset rows take the new observation, so the others' o_{t+1} is the same in `final` and `next`.
-    const Observation fresh = build_observation();
-    const at::Tensor m = done_mask.reshape({-1, 1});
-    obs_.obs = at::where(m, fresh.obs, result.final.obs);
-    obs_.privileged = at::where(m, fresh.privileged, result.final.privileged);
-    obs_.rgb = rgb_;
-    obs_.depth = depth_;
-  }
-  result.next = obs_;
+  finish_episodes(reason, &result);
   ++timings_.steps;
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   const double staged = timings_.dynamics_s + timings_.render_s + timings_.collision_s - other_before;

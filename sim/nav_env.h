@@ -126,6 +126,8 @@ struct LoadedScene {
 };
 LoadedScene load_scene(const NavEnvConfig& config);
 
+struct RewardInputs;  // sim/reward_terms.h
+
 class NavEnv {
  public:
   // load_scene(config), then builds the obstacle index and the reference trajectory, resets all envs.
@@ -191,6 +193,15 @@ class NavEnv {
   Observation build_observation() const;
   at::Tensor current_command() const;  // [N, 4]
   std::vector<float> detached_state() const;  // [N, 13]: p, q, v, omega
+
+  // step()'s stages, in order; s is detached_state() after the dynamics.
+  void update_progress(const std::vector<float>& s);  // reference index, waypoints, clearance, episode step
+  std::vector<Termination> terminations(const std::vector<float>& s) const;  // kNone while the episode goes on
+  // The reward's inputs; `rewarded` is each env's next-waypoint index before update_progress.
+  RewardInputs reward_inputs(const std::vector<int>& rewarded, const at::Tensor& terminated, const at::Tensor& u,
+                             const at::Tensor& u_prev, const at::Tensor& u_prev2) const;
+  // Episode summaries, then the automatic reset and re-observation of the finished envs (into result->next).
+  void finish_episodes(const std::vector<Termination>& reason, StepResult* result);
 
   NavEnvConfig cfg_;
   SceneSpec spec_;

@@ -2,9 +2,12 @@
 
 #include <filesystem>
 #include <sstream>
+#include <type_traits>
+#include <vector>
 
 #include "render/conventions.h"
 #include "render/error.h"
+#include "sim/reward_terms.h"
 
 namespace gradnav::sim {
 
@@ -92,16 +95,12 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
   }
   if (root.has("rewards")) {
     const yaml::Reader r = root.child("rewards");
-    r.check_keys({"survival", "linear_velocity", "pose", "height", "action", "action_rate", "smoothness",
-                  "yaw_alignment", "waypoint", "obstacle", "out_of_map", "ref_tracking", "obstacle_threshold",
-                  "fov_deg", "target_height", "velocity_eps", "waypoint_advance"});
+    // The weights' keys are the reward table's term names.
+    std::vector<const char*> keys{"obstacle_threshold", "fov_deg", "target_height", "velocity_eps", "waypoint_advance"};
+    for (const RewardTerm& t : reward_terms()) keys.push_back(t.name);
+    r.check_keys(keys);
     RewardConfig& w = c.rewards;
-    for (auto [key, v] : {std::pair{"survival", &w.survival}, {"linear_velocity", &w.linear_velocity},
-                          {"pose", &w.pose}, {"height", &w.height}, {"action", &w.action},
-                          {"action_rate", &w.action_rate}, {"smoothness", &w.smoothness},
-                          {"yaw_alignment", &w.yaw_alignment}, {"waypoint", &w.waypoint}, {"obstacle", &w.obstacle},
-                          {"out_of_map", &w.out_of_map}, {"ref_tracking", &w.ref_tracking}})
-      read(r, key, v, -1e4, 1e4);
+    for (const RewardTerm& t : reward_terms()) read(r, t.name, &(w.*t.weight), -1e4, 1e4);
     read(r, "obstacle_threshold", &w.obstacle_threshold, 0.01, 100.0);
     read(r, "fov_deg", &w.fov_deg, 1.0, 359.0);
     if (r.has("target_height")) {

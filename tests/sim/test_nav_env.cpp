@@ -14,6 +14,7 @@
 #include "render/scene_synth.h"
 #include "tests/sim/nav_test_scene.h"
 #include "sim/nav_env.h"
+#include "sim/reward_terms.h"
 #include "sim/tracking_controller.h"
 
 using namespace gradnav;
@@ -80,6 +81,19 @@ Vector3d end_wall_spot(const NavEnv& env) {
 int term_index(const std::string& name) {
   const auto& names = NavEnv::reward_term_names();
   return int(std::find(names.begin(), names.end(), name) - names.begin());
+}
+
+// An env config from YAML text (as the `env` section of a file called env.yaml).
+NavEnvConfig parse_env(const std::string& text) { return NavEnvConfig::from_yaml({YAML::Load(text), "env.yaml", ""}); }
+
+// The error that parsing `text` raises ("" if it parses).
+std::string parse_error(const std::string& text) {
+  try {
+    parse_env(text);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace
@@ -197,6 +211,44 @@ TEST_CASE("hovering survives and earns the survival reward; rewards are per env"
   StepResult a = make_env(c)->step(hover), b = env2->step(other);
   CHECK(a.reward[0].item<double>() != Approx(b.reward[0].item<double>()));
   CHECK(at::allclose(a.reward.narrow(0, 1, 3), b.reward.narrow(0, 1, 3)));
+}
+
+TEST_CASE("the reward table: one row per term gives its name, its weight's YAML key and its breakdown column",
+          "[sim][env][rewards]") {
+  const std::vector<RewardTerm>& table = reward_terms();
+  REQUIRE(table.size() == 12);
+  REQUIRE(NavEnv::reward_term_names().size() == table.size());
+  for (std::size_t k = 0; k < table.size(); ++k) {
+    INFO(table[k].name);
+    CHECK(NavEnv::reward_term_names()[k] == table[k].name);
+    // `rewards: {<name>: w}` sets this term's weight and no other.
+    const NavEnvConfig c = parse_env(std::string("rewards: {") + table[k].name + ": 12.5}");
+    const RewardConfig defaults;
+    for (const RewardTerm& t : table) CHECK(c.rewards.*t.weight == (&t == &table[k] ? 12.5 : defaults.*t.weight));
+  }
+}
+
+TEST_CASE("the reward is the sum of its breakdown, and each column is its weight times its term",
+          "[sim][env][rewards]") {
+  NavEnvConfig c = small_config(4);
+  c.observation_noise = 0.0;
+  NavEnvConfig doubled = c;
+  doubled.rewards.waypoint *= 2.0;
+  auto env = make_env(c), env2 = make_env(doubled);
+  at::Tensor action = hover_action(*env).clone();
+  action.select(1, 0).fill_(0.3);  // a roll command and a thrust step: the action terms are not zero
+  action.select(1, 3).add_(0.2);
+  for (int t = 0; t < 5; ++t) {
+    const StepResult a = env->step(action), b = env2->step(action);
+    // Bit for bit: r_t is the columns summed in table order.
+    CHECK(at::equal(a.reward, a.reward_terms.sum(1)));
+    for (std::size_t k = 0; k < reward_terms().size(); ++k) {
+      INFO(reward_terms()[k].name);
+      const at::Tensor col = a.reward_terms.select(1, int64_t(k)), col2 = b.reward_terms.select(1, int64_t(k));
+      // Only the doubled weight's column changes (the dynamics never see the weights).
+      CHECK(at::equal(col2, k == std::size_t(term_index("waypoint")) ? 2.0 * col : col));
+    }
+  }
 }
 
 TEST_CASE("the next waypoint is tracked per env, in order", "[sim][env]") {
