@@ -275,7 +275,7 @@ cv::Mat to_bgr(const at::Tensor& rgb_hw3) {
 }  // namespace
 
 std::unique_ptr<sim::NavEnv> make_nav_env(const sim::NavEnvConfig& cfg) {
-  // The reference depends on the scene and the reference settings only (planning uses its default options).
+  // The reference depends on the scene and the reference settings only (planned ones on the plan options too).
   struct Assets {
     sim::LoadedScene scene;
     planning::ReferenceTrajectory reference;
@@ -283,7 +283,8 @@ std::unique_ptr<sim::NavEnv> make_nav_env(const sim::NavEnvConfig& cfg) {
   static std::map<std::string, std::shared_ptr<const Assets>> cache;
   static std::mutex mu;
   const std::string key = cfg.scene + "\n" + cfg.scene_cache_dir + "\n" + std::to_string(int(cfg.reference.source)) +
-                          "\n" + cfg.reference.csv + "\n" + std::to_string(cfg.reference.speed);
+                          "\n" + cfg.reference.csv + "\n" + std::to_string(cfg.reference.speed) + "\n" +
+                          sim::reference_plan_key(cfg);
   std::shared_ptr<const Assets> hit;
   {
     std::lock_guard<std::mutex> lock(mu);

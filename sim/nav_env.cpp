@@ -162,7 +162,7 @@ void NavEnv::init(const GaussianCloud& cloud, std::optional<planning::ReferenceT
       }
       case ReferenceConfig::Source::kPlan: {
         try {
-          const planning::PlanOptions options;
+          const planning::PlanOptions options = reference_plan_options(cfg_);
           const planning::PlanningScene scene = planning::build_planning_scene(spec_, cloud, options);
           reference_ = planning::plan_reference(scene, options).trajectory;
         } catch (const Error& e) {

@@ -26,7 +26,72 @@ void read(const yaml::Reader& r, const char* key, double* v, double lo, double h
   if (r.has(key)) *v = r.child(key).as_double_in(lo, hi);
 }
 
+// Every reference.plan key with its PlanOptions field and range, the one list that the parser reads and
+// reference_plan_key() writes: a key added here is parsed and keys the reference cache.
+template <class Options, class Visit>
+void for_each_plan_key(Options& o, Visit&& f) {
+  f("drone_radius", o.drone_radius, 0.0, 5.0);
+  f("margin", o.margin, 0.0, 5.0);
+  f("search_slack", o.search_slack, 0.0, 5.0);
+  f("v_max", o.v_max, 0.05, 50.0);
+  f("a_max", o.a_max, 0.05, 100.0);
+  f("waypoint_tolerance", o.waypoint_tolerance, 0.01, 100.0);
+  f("pass_gate_centre", o.pass_gate_centre, 0, 1);
+  f("max_attempts", o.max_attempts, 1, 100);
+  f("planner", o.search.planner, 0, 0);
+  f("seed", o.search.seed, 1, 2147483647);
+  f("iterations", o.search.iterations_per_leg, 0, 10000000);
+  f("time_limit", o.search.time_limit, 0.01, 3600.0);
+  f("resolution", o.field.resolution, 0.01, 1.0);
+  f("k_sigma", o.obstacles.k_sigma, 0.1, 10.0);
+  f("min_radius", o.obstacles.min_radius, 1e-4, 1.0);
+}
+
+void read_plan_options(const yaml::Reader& r, planning::PlanOptions* o) {
+  std::vector<const char*> keys;
+  for_each_plan_key(*o, [&](const char* key, auto&, auto, auto) { keys.push_back(key); });
+  r.check_keys(keys);
+  for_each_plan_key(*o, [&](const char* key, auto& field, [[maybe_unused]] auto lo, [[maybe_unused]] auto hi) {
+    if (!r.has(key)) return;
+    const yaml::Reader v = r.child(key);
+    using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, bool>) {
+      field = v.as_bool();
+    } else if constexpr (std::is_same_v<T, planning::PlannerKind>) {
+      try {
+        field = planning::parse_planner_kind(v.as_string());
+      } catch (const Error& e) {
+        v.fail(e.what());
+      }
+    } else if constexpr (std::is_floating_point_v<T>) {
+      field = v.as_double_in(lo, hi);
+    } else {
+      field = T(v.as_int_in(int(lo), int(hi)));
+    }
+  });
+}
+
 }  // namespace
+
+planning::PlanOptions reference_plan_options(const NavEnvConfig& c) {
+  planning::PlanOptions o = c.reference.plan;
+  static_cast<planning::SolidGaussianFilter&>(o.obstacles) = c.obstacles;
+  return o;
+}
+
+std::string reference_plan_key(const NavEnvConfig& c) {
+  const planning::PlanOptions o = reference_plan_options(c);
+  std::ostringstream s;
+  s << std::hexfloat;  // exact: two values that print alike are equal
+  for_each_plan_key(o, [&](const char* key, const auto& field, auto, auto) {
+    using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_enum_v<T>) s << key << '=' << int(field) << ';';
+    else s << key << '=' << field << ';';
+  });
+  s << "min_opacity=" << o.obstacles.min_opacity << ";min_scale=" << o.obstacles.min_scale
+    << ";max_scale=" << o.obstacles.max_scale << ';';
+  return s.str();
+}
 
 NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
   root.check_keys({"scene", "scene_cache_dir", "num_envs", "episode_length", "seed", "dtype", "num_threads",
@@ -61,7 +126,7 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
   }
   if (root.has("reference")) {
     const yaml::Reader r = root.child("reference");
-    r.check_keys({"source", "csv", "speed", "position_gain"});
+    r.check_keys({"source", "csv", "speed", "position_gain", "plan"});
     const std::string src = r.get("source", std::string(r.has("csv") ? "csv" : "plan"));
     if (src == "plan") c.reference.source = ReferenceConfig::Source::kPlan;
     else if (src == "csv") c.reference.source = ReferenceConfig::Source::kCsv;
@@ -72,6 +137,7 @@ NavEnvConfig NavEnvConfig::from_yaml(const yaml::Reader& root) {
       r.fail("source csv needs a 'csv' path");
     read(r, "speed", &c.reference.speed, 0.01, 100.0);
     read(r, "position_gain", &c.reference.position_gain, 0.0, 100.0);
+    if (r.has("plan")) read_plan_options(r.child("plan"), &c.reference.plan);
   }
   if (root.has("start")) {
     const yaml::Reader r = root.child("start");

@@ -12,10 +12,17 @@
 //   render: {enabled: true, rgb: true, width: 0, height: 0, depth_max: 10.0}
 //                                 # width/height 0 = the scene's camera; depth_max clamps depth (m) and stands in
 //                                 # for pixels that see nothing; enabled: false -> no images, d_t = depth_max
-//   reference: {source: plan, csv: "", speed: 1.0, position_gain: 1.0}
-//                                 # plan: planning/ in-process (default options); csv: a `gradnav plan` CSV
+//   reference: {source: plan, csv: "", speed: 1.0, position_gain: 1.0, plan: {...}}
+//                                 # plan: planning/ in-process with the options `plan`; csv: a `gradnav plan` CSV
 //                                 # (path relative to this file); route: the straight start-waypoints-goal
 //                                 # polyline at `speed` m/s (tests, no planning)
+//     plan:                       # planning::PlanOptions (planning/planner.h); defaults = the planner's own
+//       drone_radius: 0.15  margin: 0.05  search_slack: 0.05  v_max: 2.0  a_max: 3.0  waypoint_tolerance: 0.3
+//       pass_gate_centre: true  max_attempts: 3
+//       planner: informed  seed: 1  iterations: 0  time_limit: 2.0   # path search (rrtstar | informed | bitstar;
+//                                                                     # iterations 0 = the planner's default)
+//       resolution: 0.1           # m, distance field
+//       k_sigma: 2.0  min_radius: 0.01   # ellipsoids; which Gaussians are solid comes from `obstacles` below
 //   start: {position_range: 1.0, attitude_range: 0.25, velocity_range: 0.0, body_rate_range: 0.0}
 //                                 # paper Sec. IV-B: uniform in a cube of this side (m) around the scene start;
 //                                 # roll, pitch, yaw offsets uniform in [-r, r] rad; velocities in [-r, r]
@@ -98,6 +105,9 @@ struct ReferenceConfig {
   std::string csv;  // absolute after from_yaml
   double speed = 1.0;
   double position_gain = 1.0;  // s^-1
+  // Source plan: the planner's options. Their obstacle filter is not used: the plan takes NavEnvConfig::obstacles,
+  // so that it avoids the Gaussians the env collides with (reference_plan_options).
+  planning::PlanOptions plan;
 };
 
 struct StartConfig {
@@ -138,5 +148,11 @@ struct NavEnvConfig {
   static NavEnvConfig from_yaml(const yaml::Reader& node);
   static NavEnvConfig load(const std::string& yaml_path);
 };
+
+// The options NavEnv plans its reference with (source plan): reference.plan with the env's obstacle filter.
+planning::PlanOptions reference_plan_options(const NavEnvConfig& config);
+// Text that differs whenever two configs' reference_plan_options() differ in a field the YAML reaches (a cache key
+// for planned references, beside the scene and reference source).
+std::string reference_plan_key(const NavEnvConfig& config);
 
 }  // namespace gradnav::sim

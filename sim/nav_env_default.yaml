@@ -19,6 +19,22 @@ reference:
   csv: ""                     # with source csv: a `gradnav plan` CSV, relative to this file
   speed: 1.0                  # m/s along the straight route (source route)
   position_gain: 1.0          # 1/s: v_des = v_ref + gain (p_ref - p)
+  plan:                       # source plan: the planner's options (planning/planner.h)
+    drone_radius: 0.15        # m, the planner's drone sphere ...
+    margin: 0.05              # m, ... kept this far off every ellipsoid
+    search_slack: 0.05        # m the path search adds to that clearance
+    v_max: 2.0                # m/s
+    a_max: 3.0                # m/s^2
+    waypoint_tolerance: 0.3   # m, each route point passed this close
+    pass_gate_centre: true    # route through the gate centre
+    max_attempts: 3           # optimizer re-runs with stiffer penalties
+    planner: informed         # rrtstar | informed | bitstar
+    seed: 1
+    iterations: 0             # per leg; 0 = the planner's default
+    time_limit: 2.0           # s, safety limit of the path search
+    resolution: 0.1           # m, distance field
+    k_sigma: 2.0              # ellipsoid semi-axes = k_sigma sigma (which Gaussians are solid: `obstacles`)
+    min_radius: 0.01          # m, lower clamp of each semi-axis
 start:                        # paper Sec. IV-B
   position_range: 1.0         # m, side of the start cube
   attitude_range: 0.25        # rad, roll/pitch/yaw offsets in [-r, r]

@@ -735,6 +735,55 @@ TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env]
   fs::remove_all(dir);
 }
 
+TEST_CASE("reference.plan: the env plans its reference with options from its config", "[sim][env][config]") {
+  // Defaults: the planner's own, with the env's obstacle filter (the same values), so nothing changes unless asked.
+  const planning::PlanOptions d = reference_plan_options(NavEnvConfig{});
+  const planning::PlanOptions p;
+  CHECK(d.drone_radius == p.drone_radius);
+  CHECK(d.margin == p.margin);
+  CHECK(d.v_max == p.v_max);
+  CHECK(d.search.planner == p.search.planner);
+  CHECK(d.field.resolution == p.field.resolution);
+  CHECK(d.obstacles.min_opacity == p.obstacles.min_opacity);
+  CHECK(d.obstacles.max_scale == p.obstacles.max_scale);
+
+  const NavEnvConfig c = parse_env(
+      "reference:\n"
+      "  plan: {v_max: 1.5, margin: 0.1, planner: bitstar, iterations: 500, pass_gate_centre: false,\n"
+      "         resolution: 0.05, k_sigma: 2.5}\n"
+      "obstacles: {min_opacity: 0.3}\n");
+  const planning::PlanOptions o = reference_plan_options(c);
+  CHECK(o.v_max == 1.5);
+  CHECK(o.margin == 0.1);
+  CHECK(o.search.planner == planning::PlannerKind::kBITstar);
+  CHECK(o.search.iterations_per_leg == 500);
+  CHECK(!o.pass_gate_centre);
+  CHECK(o.field.resolution == 0.05);
+  CHECK(o.obstacles.k_sigma == 2.5);
+  CHECK(o.a_max == p.a_max);
+  // The plan avoids what the env collides with: the env's `obstacles` filter, not a second one.
+  CHECK(o.obstacles.min_opacity == 0.3);
+
+  // experiments/ caches planned references by this key: any plan option or filter change must change it.
+  CHECK(reference_plan_key(NavEnvConfig{}) == reference_plan_key(parse_env("reference: {plan: {v_max: 2.0}}")));
+  CHECK(reference_plan_key(c) != reference_plan_key(NavEnvConfig{}));
+  CHECK(reference_plan_key(parse_env("reference: {plan: {seed: 2}}")) != reference_plan_key(NavEnvConfig{}));
+  CHECK(reference_plan_key(parse_env("obstacles: {max_scale: 1.0}")) != reference_plan_key(NavEnvConfig{}));
+
+  // Bad values and unknown keys are refused with the file and the key.
+  for (const auto& [yaml, needle] :
+       {std::pair{"reference: {plan: {v_max: -1}}", "env.yaml: key 'reference.plan.v_max'"},
+        {"reference: {plan: {vmax: 1.0}}", "unknown key 'reference.plan.vmax'"},
+        {"reference: {plan: {planner: astar}}", "key 'reference.plan.planner': unknown planner 'astar'"},
+        {"reference: {plan: {max_attempts: 2.5}}", "key 'reference.plan.max_attempts'"},
+        {"reference: {plan: {pass_gate_centre: maybe}}", "key 'reference.plan.pass_gate_centre'"},
+        {"obstacles: {min_scale: 3.0}", "min_scale must lie below max_scale"}}) {
+    const std::string e = parse_error(yaml);
+    INFO(yaml << " -> " << e);
+    CHECK(e.find(needle) != std::string::npos);
+  }
+}
+
 TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim][env][config]") {
   const NavEnvConfig f = NavEnvConfig::load(std::string(GRADNAV_TEST_DATA_DIR) + "/../../sim/nav_env_default.yaml");
   const NavEnvConfig d;
@@ -814,7 +863,10 @@ TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim]
   CHECK(f.success.min_clearance == d.success.min_clearance);
   CHECK(f.success.end_on_goal == d.success.end_on_goal);
   CHECK(f.obstacles.min_opacity == d.obstacles.min_opacity);
+  CHECK(f.obstacles.min_scale == d.obstacles.min_scale);
   CHECK(f.obstacles.max_scale == d.obstacles.max_scale);
+  // Every reference.plan key: the file and the built-in defaults give the same cache key.
+  CHECK(reference_plan_key(f) == reference_plan_key(d));
 }
 
 TEST_CASE("the reward's gradient w.r.t. the action matches finite differences (float64)", "[sim][env][gradients]") {
