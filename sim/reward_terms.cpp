@@ -83,20 +83,15 @@ at::Tensor ref_tracking(const RewardInputs& in) {
 }  // namespace
 
 const std::vector<RewardTerm>& reward_terms() {
+  // A term's name is its RewardConfig field and its function above: spelled once, they cannot drift apart.
+#define GRADNAV_REWARD_TERM(term) RewardTerm{#term, &RewardConfig::term, term}
   static const std::vector<RewardTerm> table{
-      {"survival", &RewardConfig::survival, survival},
-      {"linear_velocity", &RewardConfig::linear_velocity, linear_velocity},
-      {"pose", &RewardConfig::pose, pose},
-      {"height", &RewardConfig::height, height},
-      {"action", &RewardConfig::action, action},
-      {"action_rate", &RewardConfig::action_rate, action_rate},
-      {"smoothness", &RewardConfig::smoothness, smoothness},
-      {"yaw_alignment", &RewardConfig::yaw_alignment, yaw_alignment},
-      {"waypoint", &RewardConfig::waypoint, waypoint},
-      {"obstacle", &RewardConfig::obstacle, obstacle},
-      {"out_of_map", &RewardConfig::out_of_map, out_of_map},
-      {"ref_tracking", &RewardConfig::ref_tracking, ref_tracking},
+      GRADNAV_REWARD_TERM(survival),   GRADNAV_REWARD_TERM(linear_velocity), GRADNAV_REWARD_TERM(pose),
+      GRADNAV_REWARD_TERM(height),     GRADNAV_REWARD_TERM(action),          GRADNAV_REWARD_TERM(action_rate),
+      GRADNAV_REWARD_TERM(smoothness), GRADNAV_REWARD_TERM(yaw_alignment),   GRADNAV_REWARD_TERM(waypoint),
+      GRADNAV_REWARD_TERM(obstacle),   GRADNAV_REWARD_TERM(out_of_map),      GRADNAV_REWARD_TERM(ref_tracking),
   };
+#undef GRADNAV_REWARD_TERM
   return table;
 }
 

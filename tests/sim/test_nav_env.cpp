@@ -737,15 +737,11 @@ TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env]
 
 TEST_CASE("reference.plan: the env plans its reference with options from its config", "[sim][env][config]") {
   // Defaults: the planner's own, with the env's obstacle filter (the same values), so nothing changes unless asked.
-  const planning::PlanOptions d = reference_plan_options(NavEnvConfig{});
-  const planning::PlanOptions p;
-  CHECK(d.drone_radius == p.drone_radius);
-  CHECK(d.margin == p.margin);
-  CHECK(d.v_max == p.v_max);
-  CHECK(d.search.planner == p.search.planner);
+  const planning::PlanOptions d = reference_plan_options(NavEnvConfig{}), p;
+  CHECK((d.drone_radius == p.drone_radius && d.margin == p.margin && d.v_max == p.v_max && d.a_max == p.a_max));
+  CHECK((d.search.planner == p.search.planner && d.search.seed == p.search.seed));
   CHECK(d.field.resolution == p.field.resolution);
-  CHECK(d.obstacles.min_opacity == p.obstacles.min_opacity);
-  CHECK(d.obstacles.max_scale == p.obstacles.max_scale);
+  CHECK((d.obstacles.min_opacity == p.obstacles.min_opacity && d.obstacles.max_scale == p.obstacles.max_scale));
 
   const NavEnvConfig c = parse_env(
       "reference:\n"
