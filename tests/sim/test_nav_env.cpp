@@ -14,6 +14,7 @@
 #include "render/scene_synth.h"
 #include "tests/sim/nav_test_scene.h"
 #include "sim/nav_env.h"
+#include "sim/reward_terms.h"
 #include "sim/tracking_controller.h"
 
 using namespace gradnav;
@@ -80,6 +81,19 @@ Vector3d end_wall_spot(const NavEnv& env) {
 int term_index(const std::string& name) {
   const auto& names = NavEnv::reward_term_names();
   return int(std::find(names.begin(), names.end(), name) - names.begin());
+}
+
+// An env config from YAML text (as the `env` section of a file called env.yaml).
+NavEnvConfig parse_env(const std::string& text) { return NavEnvConfig::from_yaml({YAML::Load(text), "env.yaml", ""}); }
+
+// The error that parsing `text` raises ("" if it parses).
+std::string parse_error(const std::string& text) {
+  try {
+    parse_env(text);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace
@@ -197,6 +211,44 @@ TEST_CASE("hovering survives and earns the survival reward; rewards are per env"
   StepResult a = make_env(c)->step(hover), b = env2->step(other);
   CHECK(a.reward[0].item<double>() != Approx(b.reward[0].item<double>()));
   CHECK(at::allclose(a.reward.narrow(0, 1, 3), b.reward.narrow(0, 1, 3)));
+}
+
+TEST_CASE("the reward table: one row per term gives its name, its weight's YAML key and its breakdown column",
+          "[sim][env][rewards]") {
+  const std::vector<RewardTerm>& table = reward_terms();
+  REQUIRE(table.size() == 12);
+  REQUIRE(NavEnv::reward_term_names().size() == table.size());
+  for (std::size_t k = 0; k < table.size(); ++k) {
+    INFO(table[k].name);
+    CHECK(NavEnv::reward_term_names()[k] == table[k].name);
+    // `rewards: {<name>: w}` sets this term's weight and no other.
+    const NavEnvConfig c = parse_env(std::string("rewards: {") + table[k].name + ": 12.5}");
+    const RewardConfig defaults;
+    for (const RewardTerm& t : table) CHECK(c.rewards.*t.weight == (&t == &table[k] ? 12.5 : defaults.*t.weight));
+  }
+}
+
+TEST_CASE("the reward is the sum of its breakdown, and each column is its weight times its term",
+          "[sim][env][rewards]") {
+  NavEnvConfig c = small_config(4);
+  c.observation_noise = 0.0;
+  NavEnvConfig doubled = c;
+  doubled.rewards.waypoint *= 2.0;
+  auto env = make_env(c), env2 = make_env(doubled);
+  at::Tensor action = hover_action(*env).clone();
+  action.select(1, 0).fill_(0.3);  // a roll command and a thrust step: the action terms are not zero
+  action.select(1, 3).add_(0.2);
+  for (int t = 0; t < 5; ++t) {
+    const StepResult a = env->step(action), b = env2->step(action);
+    // Bit for bit: r_t is the columns summed in table order.
+    CHECK(at::equal(a.reward, a.reward_terms.sum(1)));
+    for (std::size_t k = 0; k < reward_terms().size(); ++k) {
+      INFO(reward_terms()[k].name);
+      const at::Tensor col = a.reward_terms.select(1, int64_t(k)), col2 = b.reward_terms.select(1, int64_t(k));
+      // Only the doubled weight's column changes (the dynamics never see the weights).
+      CHECK(at::equal(col2, k == std::size_t(term_index("waypoint")) ? 2.0 * col : col));
+    }
+  }
 }
 
 TEST_CASE("the next waypoint is tracked per env, in order", "[sim][env]") {
@@ -683,6 +735,51 @@ TEST_CASE("env config YAML: defaults, overrides, and rejected keys", "[sim][env]
   fs::remove_all(dir);
 }
 
+TEST_CASE("reference.plan: the env plans its reference with options from its config", "[sim][env][config]") {
+  // Defaults: the planner's own, with the env's obstacle filter (the same values), so nothing changes unless asked.
+  const planning::PlanOptions d = reference_plan_options(NavEnvConfig{}), p;
+  CHECK((d.drone_radius == p.drone_radius && d.margin == p.margin && d.v_max == p.v_max && d.a_max == p.a_max));
+  CHECK((d.search.planner == p.search.planner && d.search.seed == p.search.seed));
+  CHECK(d.field.resolution == p.field.resolution);
+  CHECK((d.obstacles.min_opacity == p.obstacles.min_opacity && d.obstacles.max_scale == p.obstacles.max_scale));
+
+  const NavEnvConfig c = parse_env(
+      "reference:\n"
+      "  plan: {v_max: 1.5, margin: 0.1, planner: bitstar, iterations: 500, pass_gate_centre: false,\n"
+      "         resolution: 0.05, k_sigma: 2.5}\n"
+      "obstacles: {min_opacity: 0.3}\n");
+  const planning::PlanOptions o = reference_plan_options(c);
+  CHECK(o.v_max == 1.5);
+  CHECK(o.margin == 0.1);
+  CHECK(o.search.planner == planning::PlannerKind::kBITstar);
+  CHECK(o.search.iterations_per_leg == 500);
+  CHECK(!o.pass_gate_centre);
+  CHECK(o.field.resolution == 0.05);
+  CHECK(o.obstacles.k_sigma == 2.5);
+  CHECK(o.a_max == p.a_max);
+  // The plan avoids what the env collides with: the env's `obstacles` filter, not a second one.
+  CHECK(o.obstacles.min_opacity == 0.3);
+
+  // experiments/ caches planned references by this key: any plan option or filter change must change it.
+  CHECK(reference_plan_key(NavEnvConfig{}) == reference_plan_key(parse_env("reference: {plan: {v_max: 2.0}}")));
+  CHECK(reference_plan_key(c) != reference_plan_key(NavEnvConfig{}));
+  CHECK(reference_plan_key(parse_env("reference: {plan: {seed: 2}}")) != reference_plan_key(NavEnvConfig{}));
+  CHECK(reference_plan_key(parse_env("obstacles: {max_scale: 1.0}")) != reference_plan_key(NavEnvConfig{}));
+
+  // Bad values and unknown keys are refused with the file and the key.
+  for (const auto& [yaml, needle] :
+       {std::pair{"reference: {plan: {v_max: -1}}", "env.yaml: key 'reference.plan.v_max'"},
+        {"reference: {plan: {vmax: 1.0}}", "unknown key 'reference.plan.vmax'"},
+        {"reference: {plan: {planner: astar}}", "key 'reference.plan.planner': unknown planner 'astar'"},
+        {"reference: {plan: {max_attempts: 2.5}}", "key 'reference.plan.max_attempts'"},
+        {"reference: {plan: {pass_gate_centre: maybe}}", "key 'reference.plan.pass_gate_centre'"},
+        {"obstacles: {min_scale: 3.0}", "min_scale must lie below max_scale"}}) {
+    const std::string e = parse_error(yaml);
+    INFO(yaml << " -> " << e);
+    CHECK(e.find(needle) != std::string::npos);
+  }
+}
+
 TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim][env][config]") {
   const NavEnvConfig f = NavEnvConfig::load(std::string(GRADNAV_TEST_DATA_DIR) + "/../../sim/nav_env_default.yaml");
   const NavEnvConfig d;
@@ -762,7 +859,10 @@ TEST_CASE("sim/nav_env_default.yaml lists exactly the built-in defaults", "[sim]
   CHECK(f.success.min_clearance == d.success.min_clearance);
   CHECK(f.success.end_on_goal == d.success.end_on_goal);
   CHECK(f.obstacles.min_opacity == d.obstacles.min_opacity);
+  CHECK(f.obstacles.min_scale == d.obstacles.min_scale);
   CHECK(f.obstacles.max_scale == d.obstacles.max_scale);
+  // Every reference.plan key: the file and the built-in defaults give the same cache key.
+  CHECK(reference_plan_key(f) == reference_plan_key(d));
 }
 
 TEST_CASE("the reward's gradient w.r.t. the action matches finite differences (float64)", "[sim][env][gradients]") {
