@@ -35,6 +35,10 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+# learn/ and fuzz/ file formats: ONNX weights on the onnx protobuf classes (learn/onnx_io.cpp; the ONNX config's
+# onnx_proto target needs protobuf::libprotobuf).
+find_package(Protobuf REQUIRED)
+find_package(ONNX REQUIRED CONFIG)
 
 # Ceres's CMake config links ATLAS's libf77blas ahead of everything else, so sgemm_ for LibTorch and Ceres would
 # resolve to ATLAS. Put the system BLAS (the alternatives' libblas.so.3; scripts/setup.sh selects OpenBLAS-OpenMP,

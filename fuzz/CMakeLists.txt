@@ -21,7 +21,7 @@ add_library(gradnav_fuzz_readers STATIC
 target_compile_options(gradnav_fuzz_readers PRIVATE ${_fuzz_compile})
 # OpenMP stays off: a serial reader is faster per input and deterministic; the pragmas only parallelize loops.
 target_compile_options(gradnav_fuzz_readers PRIVATE -Wno-unknown-pragmas)
-target_link_libraries(gradnav_fuzz_readers PUBLIC Eigen3::Eigen yaml-cpp)
+target_link_libraries(gradnav_fuzz_readers PUBLIC Eigen3::Eigen yaml-cpp PRIVATE onnx_proto)
 
 set(GRADNAV_FUZZ_TARGETS fuzz_ply fuzz_splat fuzz_scene_yaml fuzz_trajectory_csv fuzz_env_config fuzz_onnx)
 foreach(t IN LISTS GRADNAV_FUZZ_TARGETS)

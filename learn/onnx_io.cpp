@@ -1,11 +1,12 @@
 #include "learn/onnx_io.h"
 
+#include <onnx/onnx_pb.h>
+
+#include <climits>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <limits>
 #include <sstream>
-#include <string_view>
 
 #include "render/error.h"
 
@@ -13,95 +14,42 @@ namespace gradnav::learn::onnx {
 
 namespace {
 
-static_assert(sizeof(float) == 4 && sizeof(double) == 8, "IEEE-754 float and double expected");
+namespace pb = ::onnx;
+using google::protobuf::Message;
+using google::protobuf::UnknownFieldSet;
 
-bool little_endian() {
-  const std::uint16_t one = 1;
-  unsigned char b;
-  std::memcpy(&b, &one, 1);
-  return b == 1;
+static_assert(sizeof(float) == 4 && sizeof(double) == 8, "IEEE-754 float and double expected");
+static_assert(kFloat == pb::TensorProto::FLOAT && kDouble == pb::TensorProto::DOUBLE, "TensorProto.DataType");
+
+constexpr int kIrVersion = 8, kOpset = 13;  // what serialize_model writes
+// protobuf parses at most INT_MAX bytes as one message (its sizes are int).
+constexpr std::size_t kMaxBytes = INT_MAX;
+
+[[noreturn]] void invalid(const std::string& where, const std::string& what) {
+  throw Error(where + ": not a valid ONNX model: " + what);
 }
 
-enum WireType { kVarint = 0, kFixed64 = 1, kLengthDelimited = 2, kFixed32 = 5 };
-
-// A cursor over protobuf bytes. Offsets in messages count from the start of the file.
-struct Reader {
-  const unsigned char* p;
-  const unsigned char* end;
-  const unsigned char* base;
-  const std::string& where;
-  std::string context;  // e.g. "graph.initializer[3]", for messages
-
-  [[noreturn]] void fail(const std::string& what) const {
-    throw Error(where + ": not a valid ONNX model: " + what + (context.empty() ? "" : " in " + context) +
-                " at byte " + std::to_string(p - base));
-  }
-  bool done() const { return p >= end; }
-
-  std::uint64_t varint() {
-    std::uint64_t v = 0;
-    for (int shift = 0; shift < 64; shift += 7) {
-      if (p >= end) fail("truncated varint");
-      const unsigned char b = *p++;
-      v |= std::uint64_t(b & 0x7f) << shift;
-      if (!(b & 0x80)) return v;
+// ONNX uses no protobuf groups; an unknown group (legal protobuf, parsed without complaint) means the file is
+// some other message. `path` names the message for the error.
+void refuse_groups(const Message& m, const std::string& path, const std::string& where) {
+  const UnknownFieldSet& unknown = m.GetReflection()->GetUnknownFields(m);
+  for (int i = 0; i < unknown.field_count(); ++i)
+    if (unknown.field(i).type() == google::protobuf::UnknownField::TYPE_GROUP)
+      invalid(where, "protobuf group (field " + std::to_string(unknown.field(i).number()) + ") in " + path +
+                         "; groups are not used by ONNX");
+  std::vector<const google::protobuf::FieldDescriptor*> fields;
+  m.GetReflection()->ListFields(m, &fields);
+  for (const auto* f : fields) {
+    if (f->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) continue;
+    const std::string sub = path + "." + f->name();
+    if (!f->is_repeated()) {
+      refuse_groups(m.GetReflection()->GetMessage(m, f), sub, where);
+      continue;
     }
-    fail("varint longer than 10 bytes");
+    for (int k = 0, n = m.GetReflection()->FieldSize(m, f); k < n; ++k)
+      refuse_groups(m.GetReflection()->GetRepeatedMessage(m, f, k), sub + "[" + std::to_string(k) + "]", where);
   }
-  // Reads a tag; returns false at the end of the message.
-  bool tag(std::uint32_t* field, int* wire) {
-    if (done()) return false;
-    const std::uint64_t t = varint();
-    *field = std::uint32_t(t >> 3);
-    *wire = int(t & 7);
-    if (t >> 3 == 0 || t >> 3 > 0x1fffffff) fail("invalid field number " + std::to_string(t >> 3));
-    return true;
-  }
-  std::string_view bytes() {
-    const std::uint64_t n = varint();
-    if (n > std::uint64_t(end - p))
-      fail("length " + std::to_string(n) + " runs past the end of the data (truncated file?)");
-    const std::string_view s(reinterpret_cast<const char*>(p), std::size_t(n));
-    p += n;
-    return s;
-  }
-  Reader sub(std::string_view s) const {
-    const auto* b = reinterpret_cast<const unsigned char*>(s.data());
-    return Reader{b, b + s.size(), base, where, context};
-  }
-  void need(std::size_t n, const char* what) {
-    if (std::size_t(end - p) < n) fail(std::string("truncated ") + what);
-  }
-  std::uint32_t fixed32() {
-    need(4, "32-bit value");
-    std::uint32_t v = 0;
-    for (int i = 3; i >= 0; --i) v = (v << 8) | p[i];
-    p += 4;
-    return v;
-  }
-  std::uint64_t fixed64() {
-    need(8, "64-bit value");
-    std::uint64_t v = 0;
-    for (int i = 7; i >= 0; --i) v = (v << 8) | p[i];
-    p += 8;
-    return v;
-  }
-  void skip(int wire) {
-    switch (wire) {
-      case kVarint: varint(); break;
-      case kFixed64: need(8, "64-bit value"); p += 8; break;
-      case kLengthDelimited: bytes(); break;
-      case kFixed32: need(4, "32-bit value"); p += 4; break;
-      case 3:
-      case 4: fail("protobuf groups (wire type " + std::to_string(wire) + ") are not used by ONNX");
-      default: fail("invalid wire type " + std::to_string(wire));
-    }
-  }
-  void expect(int wire, int want, const char* field) {
-    if (wire != want) fail(std::string(field) + " has wire type " + std::to_string(wire) + ", expected " +
-                           std::to_string(want));
-  }
-};
+}
 
 float float_of(std::uint32_t bits) {
   float f;
@@ -118,85 +66,32 @@ std::string tensor_label(const Tensor& t, std::size_t index) {
   return "graph.initializer[" + std::to_string(index) + "]" + (t.name.empty() ? "" : " '" + t.name + "'");
 }
 
-Tensor parse_tensor(Reader r, std::size_t index) {
+Tensor convert_tensor(const pb::TensorProto& p, std::size_t index, const std::string& where) {
   Tensor t;
-  std::vector<float> floats;
-  std::vector<double> doubles;
-  std::string_view raw;
-  bool has_raw = false, external = false;
-  std::uint32_t field;
-  int wire;
-  while (r.tag(&field, &wire)) {
-    switch (field) {
-      case 1:  // dims: repeated int64, unpacked (proto2) or packed
-        if (wire == kLengthDelimited) {
-          Reader s = r.sub(r.bytes());
-          while (!s.done()) t.dims.push_back(int64_t(s.varint()));
-        } else {
-          r.expect(wire, kVarint, "TensorProto.dims");
-          t.dims.push_back(int64_t(r.varint()));
-        }
-        break;
-      case 2:
-        r.expect(wire, kVarint, "TensorProto.data_type");
-        t.data_type = int(std::int32_t(r.varint()));
-        break;
-      case 4:  // float_data: repeated float, packed (or not)
-        if (wire == kLengthDelimited) {
-          Reader s = r.sub(r.bytes());
-          if ((s.end - s.p) % 4) s.fail("TensorProto.float_data length is not a multiple of 4");
-          while (!s.done()) floats.push_back(float_of(s.fixed32()));
-        } else {
-          r.expect(wire, kFixed32, "TensorProto.float_data");
-          floats.push_back(float_of(r.fixed32()));
-        }
-        break;
-      case 8:
-        r.expect(wire, kLengthDelimited, "TensorProto.name");
-        t.name = std::string(r.bytes());
-        break;
-      case 9:
-        r.expect(wire, kLengthDelimited, "TensorProto.raw_data");
-        raw = r.bytes();
-        has_raw = true;
-        break;
-      case 10:  // double_data
-        if (wire == kLengthDelimited) {
-          Reader s = r.sub(r.bytes());
-          if ((s.end - s.p) % 8) s.fail("TensorProto.double_data length is not a multiple of 8");
-          while (!s.done()) doubles.push_back(double_of(s.fixed64()));
-        } else {
-          r.expect(wire, kFixed64, "TensorProto.double_data");
-          doubles.push_back(double_of(r.fixed64()));
-        }
-        break;
-      case 14:
-        r.expect(wire, kVarint, "TensorProto.data_location");
-        external = r.varint() == 1;  // EXTERNAL: the values live in another file
-        break;
-      default:
-        r.skip(wire);
-    }
-  }
+  t.name = p.name();
+  t.dims.assign(p.dims().begin(), p.dims().end());
+  t.data_type = p.data_type();
   const std::string label = tensor_label(t, index);
   // Element count, checked before anything is allocated from it.
   std::uint64_t numel = 1;
   for (int64_t d : t.dims) {
-    if (d < 0) throw Error(r.where + ": " + label + " has a negative dimension " + std::to_string(d));
+    if (d < 0) throw Error(where + ": " + label + " has a negative dimension " + std::to_string(d));
     if (d > 0 && numel > (std::uint64_t(1) << 60) / std::uint64_t(d))
-      throw Error(r.where + ": " + label + " has dimensions " + shape_string(t.dims) + " too large");
+      throw Error(where + ": " + label + " has dimensions " + shape_string(t.dims) + " too large");
     numel *= std::uint64_t(d);
   }
-  if (external) return t;
+  if (p.data_location() == pb::TensorProto::EXTERNAL) return t;  // the values live in another file
   const std::size_t elem = t.data_type == kFloat ? 4 : t.data_type == kDouble ? 8 : 0;
   if (elem == 0) return t;  // another element type: name and dims only
   auto size_error = [&](const std::string& what, std::uint64_t got, std::uint64_t want) {
-    return Error(r.where + ": " + label + " " + what + " " + std::to_string(got) + " but its dimensions " +
+    return Error(where + ": " + label + " " + what + " " + std::to_string(got) + " but its dimensions " +
                  shape_string(t.dims) + " need " + std::to_string(want));
   };
-  if (has_raw) {
+  if (p.has_raw_data()) {
+    const std::string& raw = p.raw_data();
     if (raw.size() != numel * elem) throw size_error("has raw_data of", raw.size(), numel * elem);
     t.data.resize(std::size_t(numel));
+    // raw_data is little-endian whatever the host.
     const auto* b = reinterpret_cast<const unsigned char*>(raw.data());
     for (std::size_t i = 0; i < numel; ++i) {
       if (elem == 4) {
@@ -211,91 +106,23 @@ Tensor parse_tensor(Reader r, std::size_t index) {
     }
     t.has_data = true;
   } else if (t.data_type == kFloat) {
-    if (floats.size() != numel) {
-      if (floats.empty()) return t;  // no values stored: usable for its name only
-      throw size_error("has float_data of", floats.size(), numel);
+    if (std::uint64_t(p.float_data_size()) != numel) {
+      if (p.float_data_size() == 0) return t;  // no values stored: usable for its name only
+      throw size_error("has float_data of", std::uint64_t(p.float_data_size()), numel);
     }
-    t.data = std::move(floats);
+    t.data.assign(p.float_data().begin(), p.float_data().end());
     t.has_data = true;
   } else {
-    if (doubles.size() != numel) {
-      if (doubles.empty()) return t;
-      throw size_error("has double_data of", doubles.size(), numel);
+    if (std::uint64_t(p.double_data_size()) != numel) {
+      if (p.double_data_size() == 0) return t;
+      throw size_error("has double_data of", std::uint64_t(p.double_data_size()), numel);
     }
-    t.data.assign(doubles.begin(), doubles.end());
+    t.data.assign(p.double_data().begin(), p.double_data().end());
     t.has_data = true;
   }
   return t;
 }
 
-Node parse_node(Reader r) {
-  Node n;
-  std::uint32_t field;
-  int wire;
-  while (r.tag(&field, &wire)) {
-    switch (field) {
-      case 1:
-        r.expect(wire, kLengthDelimited, "NodeProto.input");
-        n.inputs.emplace_back(r.bytes());
-        break;
-      case 2:
-        r.expect(wire, kLengthDelimited, "NodeProto.output");
-        n.outputs.emplace_back(r.bytes());
-        break;
-      case 3:
-        r.expect(wire, kLengthDelimited, "NodeProto.name");
-        n.name = std::string(r.bytes());
-        break;
-      case 4:
-        r.expect(wire, kLengthDelimited, "NodeProto.op_type");
-        n.op_type = std::string(r.bytes());
-        break;
-      default:
-        r.skip(wire);
-    }
-  }
-  return n;
-}
-
-void parse_graph(Reader r, Model& m) {
-  std::uint32_t field;
-  int wire;
-  while (r.tag(&field, &wire)) {
-    if (field == 1) {
-      r.expect(wire, kLengthDelimited, "GraphProto.node");
-      Reader s = r.sub(r.bytes());
-      s.context = "graph.node[" + std::to_string(m.nodes.size()) + "]";
-      m.nodes.push_back(parse_node(std::move(s)));
-    } else if (field == 5) {
-      r.expect(wire, kLengthDelimited, "GraphProto.initializer");
-      Reader s = r.sub(r.bytes());
-      s.context = "graph.initializer[" + std::to_string(m.initializers.size()) + "]";
-      m.initializers.push_back(parse_tensor(std::move(s), m.initializers.size()));
-    } else {
-      r.skip(wire);
-    }
-  }
-}
-
-// ------------------------------------------------------------------------------------------------ writer
-
-void put_varint(std::string& out, std::uint64_t v) {
-  while (v >= 0x80) {
-    out.push_back(char((v & 0x7f) | 0x80));
-    v >>= 7;
-  }
-  out.push_back(char(v));
-}
-void put_tag(std::string& out, int field, int wire) { put_varint(out, (std::uint64_t(field) << 3) | unsigned(wire)); }
-void put_bytes(std::string& out, int field, const std::string& bytes) {
-  put_tag(out, field, kLengthDelimited);
-  put_varint(out, bytes.size());
-  out += bytes;
-}
-void put_int(std::string& out, int field, int64_t v) {
-  put_tag(out, field, kVarint);
-  put_varint(out, std::uint64_t(v));
-}
 std::string le_floats(const std::vector<float>& v) {
   std::string s(v.size() * 4, '\0');
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -306,13 +133,9 @@ std::string le_floats(const std::vector<float>& v) {
   return s;
 }
 
-std::string value_info(const std::string& name) {
-  std::string tensor_type, type, vi;
-  put_int(tensor_type, 1, kFloat);  // TypeProto.Tensor.elem_type
-  put_bytes(type, 1, tensor_type);  // TypeProto.tensor_type
-  put_bytes(vi, 1, name);           // ValueInfoProto.name
-  put_bytes(vi, 2, type);           // ValueInfoProto.type
-  return vi;
+void float_value_info(pb::ValueInfoProto* vi, const std::string& name) {
+  vi->set_name(name);
+  vi->mutable_type()->mutable_tensor_type()->set_elem_type(kFloat);
 }
 
 }  // namespace
@@ -332,25 +155,22 @@ std::string shape_string(const std::vector<int64_t>& dims) {
 }
 
 Model parse_model(const std::string& bytes, const std::string& where) {
-  if (bytes.empty()) throw Error(where + ": not a valid ONNX model: empty file");
-  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
-  Reader r{b, b + bytes.size(), b, where, ""};
+  if (bytes.empty()) invalid(where, "empty file");
+  if (bytes.size() > kMaxBytes) invalid(where, std::to_string(bytes.size()) + " bytes, over protobuf's 2 GiB limit");
+  pb::ModelProto proto;
+  if (!proto.ParseFromArray(bytes.data(), int(bytes.size())))
+    invalid(where, "protobuf parse error (truncated or not a ModelProto)");
+  refuse_groups(proto, "model", where);
+  if (!proto.has_graph()) invalid(where, "no graph (ModelProto field 7)");
+  const pb::GraphProto& g = proto.graph();
   Model m;
-  bool has_graph = false;
-  std::uint32_t field;
-  int wire;
-  while (r.tag(&field, &wire)) {
-    if (field == 7) {
-      r.expect(wire, kLengthDelimited, "ModelProto.graph");
-      Reader g = r.sub(r.bytes());
-      g.context = "graph";
-      parse_graph(std::move(g), m);  // repeated occurrences merge, as protobuf does
-      has_graph = true;
-    } else {
-      r.skip(wire);
-    }
-  }
-  if (!has_graph) throw Error(where + ": not a valid ONNX model: no graph (ModelProto field 7)");
+  m.nodes.reserve(std::size_t(g.node_size()));
+  for (const pb::NodeProto& n : g.node())
+    m.nodes.push_back({n.name(), n.op_type(), {n.input().begin(), n.input().end()},
+                       {n.output().begin(), n.output().end()}});
+  m.initializers.reserve(std::size_t(g.initializer_size()));
+  for (const pb::TensorProto& t : g.initializer())
+    m.initializers.push_back(convert_tensor(t, m.initializers.size(), where));
   return m;
 }
 
@@ -376,39 +196,36 @@ bool looks_like_onnx(const std::string& path) {
 }
 
 std::string serialize_model(const Model& model, bool float_data) {
-  if (!little_endian()) throw Error("serialize_model: big-endian hosts are not supported");
-  std::string graph;
+  pb::ModelProto proto;
+  proto.set_ir_version(kIrVersion);
+  proto.set_producer_name("gradnav");
+  pb::GraphProto* g = proto.mutable_graph();
   for (const Node& n : model.nodes) {
-    std::string node;
-    for (const auto& in : n.inputs) put_bytes(node, 1, in);
-    for (const auto& out : n.outputs) put_bytes(node, 2, out);
-    if (!n.name.empty()) put_bytes(node, 3, n.name);
-    put_bytes(node, 4, n.op_type);
-    put_bytes(graph, 1, node);
+    pb::NodeProto* p = g->add_node();
+    for (const auto& in : n.inputs) p->add_input(in);
+    for (const auto& out : n.outputs) p->add_output(out);
+    if (!n.name.empty()) p->set_name(n.name);
+    p->set_op_type(n.op_type);
   }
-  put_bytes(graph, 2, "gradnav");
+  g->set_name("gradnav");
   for (const Tensor& t : model.initializers) {
-    std::string tensor;
-    for (int64_t d : t.dims) put_int(tensor, 1, d);  // unpacked, as proto2 writes them
-    put_int(tensor, 2, kFloat);
-    if (float_data) put_bytes(tensor, 4, le_floats(t.data));  // packed
-    put_bytes(tensor, 8, t.name);
-    if (!float_data) put_bytes(tensor, 9, le_floats(t.data));
-    put_bytes(graph, 5, tensor);
+    pb::TensorProto* p = g->add_initializer();
+    for (int64_t d : t.dims) p->add_dims(d);
+    p->set_data_type(kFloat);
+    p->set_name(t.name);
+    if (float_data) p->mutable_float_data()->Add(t.data.begin(), t.data.end());
+    else p->set_raw_data(le_floats(t.data));
   }
-  put_bytes(graph, 11, value_info("input"));
+  float_value_info(g->add_input(), "input");
   const std::string out =
       !model.nodes.empty() && !model.nodes.back().outputs.empty() ? model.nodes.back().outputs[0] : "input";
-  put_bytes(graph, 12, value_info(out));
-
-  std::string m, opset;
-  put_int(m, 1, 8);  // ir_version
-  put_bytes(m, 2, "gradnav");
-  put_bytes(m, 7, graph);
-  put_bytes(opset, 1, "");
-  put_int(opset, 2, 13);
-  put_bytes(m, 8, opset);
-  return m;
+  float_value_info(g->add_output(), out);
+  pb::OperatorSetIdProto* opset = proto.add_opset_import();
+  opset->set_domain("");
+  opset->set_version(kOpset);
+  std::string bytes;
+  if (!proto.SerializeToString(&bytes)) throw Error("serialize_model: the model is over protobuf's 2 GiB limit");
+  return bytes;
 }
 
 void write_model(const std::string& path, const Model& model, bool float_data) {

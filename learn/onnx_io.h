@@ -1,15 +1,12 @@
-// A small, dependency-free reader and writer of the ONNX ModelProto subset that carries network weights
-// (onnx/onnx.proto, protobuf wire format parsed by hand; no LibTorch, so the reader is fuzzed on its own:
-// fuzz/fuzz_onnx.cpp). What is read:
-//   ModelProto.graph (7) -> GraphProto.node (1) -> NodeProto {input (1), output (2), name (3), op_type (4)}
-//                        -> GraphProto.initializer (5) -> TensorProto {dims (1), data_type (2), float_data (4),
-//                           name (8), raw_data (9), double_data (10), data_location (14)}
-// Every other field is skipped by its wire type. FLOAT (1) tensors are decoded (raw_data little-endian or
-// float_data, packed or not), DOUBLE (11) ones converted to float; other types and externally stored tensors
-// are kept with their name and dims but no data (`has_data` false) — a graph's int64 shape constants are legal,
-// they only cannot be used as weights.
-// Bad input (truncated, not protobuf, inconsistent sizes, negative dims, no graph) -> gradnav::Error naming the
-// file and, where one is involved, the tensor.
+// A reader and writer of the ONNX ModelProto subset that carries network weights, on the generated onnx protobuf
+// classes (libonnx_proto, onnx/onnx-ml.proto; no LibTorch, so the reader is fuzzed on its own: fuzz/fuzz_onnx.cpp).
+// What is used: graph.node {input, output, name, op_type} and graph.initializer {dims, data_type, float_data,
+// name, raw_data, double_data, data_location}. FLOAT (1) tensors are decoded (raw_data little-endian or
+// float_data), DOUBLE (11) ones converted to float; other types and externally stored tensors are kept with their
+// name and dims but no data (`has_data` false) — a graph's int64 shape constants are legal, they only cannot be
+// used as weights. This header keeps the protobuf headers to onnx_io.cpp.
+// Bad input (not protobuf, truncated, protobuf groups, no graph, inconsistent sizes, negative or too large dims,
+// over protobuf's 2 GiB) -> gradnav::Error naming the file and, where one is involved, the tensor.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// learn/onnx_io.h and VisualEncoder::load_backbone from ONNX: the hand-written ModelProto reader (raw_data and
+// learn/onnx_io.h and VisualEncoder::load_backbone from ONNX: the ModelProto reader (raw_data and
 // float_data, packed and unpacked fields, unknown fields skipped), weights matched by name or, for anonymous
 // exports, by the order of the graph's Conv nodes; the same encoder as from TorchScript; bad files refused.
 #include "tests/sim/torch_catch.h"
