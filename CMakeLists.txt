@@ -36,9 +36,11 @@ find_package(OpenMP REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 # learn/ and fuzz/ file formats: ONNX weights on the onnx protobuf classes (learn/onnx_io.cpp; the ONNX config's
-# onnx_proto target needs protobuf::libprotobuf).
+# onnx_proto target needs protobuf::libprotobuf), checkpoint archives on libzip (learn/archive_check.cpp).
 find_package(Protobuf REQUIRED)
 find_package(ONNX REQUIRED CONFIG)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
 # Ceres's CMake config links ATLAS's libf77blas ahead of everything else, so sgemm_ for LibTorch and Ceres would
 # resolve to ATLAS. Put the system BLAS (the alternatives' libblas.so.3; scripts/setup.sh selects OpenBLAS-OpenMP,

@@ -37,12 +37,11 @@ endforeach()
 option(GRADNAV_FUZZ_LIBTORCH "Build the LibTorch-based fuzz targets (train_config, checkpoint)" ON)
 if(GRADNAV_FUZZ_LIBTORCH)
   find_package(Torch REQUIRED)
-  find_package(ZLIB REQUIRED)
   add_library(gradnav_fuzz_learn STATIC
     ${_root}/learn/train_config.cpp ${_root}/learn/hover_env.cpp ${_root}/learn/shac.cpp ${_root}/learn/networks.cpp
     ${_root}/learn/archive_check.cpp ${_root}/learn/policy_inputs.cpp ${_root}/sim/quad_dynamics.cpp)
   target_compile_options(gradnav_fuzz_learn PRIVATE ${_fuzz_compile})
-  target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch ZLIB::ZLIB)
+  target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch PkgConfig::LIBZIP)
   # <torch/torch.h> dominates the build: precompile it once for the library and the checkpoint target.
   target_precompile_headers(gradnav_fuzz_learn PRIVATE <torch/torch.h>)
   foreach(t fuzz_train_config fuzz_checkpoint)

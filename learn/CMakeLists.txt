@@ -12,6 +12,5 @@ list(REMOVE_ITEM GRADNAV_LEARN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/onnx_io.cpp)
 add_library(gradnav_onnx_io STATIC onnx_io.cpp)
 target_link_libraries(gradnav_onnx_io PRIVATE onnx_proto)
 add_library(gradnav_learn STATIC ${GRADNAV_LEARN_SOURCES})
-find_package(ZLIB REQUIRED)  # archive_check.cpp: CRC-32 and inflate of checkpoint records
-target_link_libraries(gradnav_learn PUBLIC gradnav_sim torch gradnav_onnx_io ZLIB::ZLIB)
+target_link_libraries(gradnav_learn PUBLIC gradnav_sim torch gradnav_onnx_io PkgConfig::LIBZIP)
 target_precompile_headers(gradnav_learn PRIVATE <torch/torch.h>)

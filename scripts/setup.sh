@@ -8,7 +8,7 @@ PKGS=(
   libopencv-dev libtorch-dev libopenblas0-openmp libgloo-dev
   libtbb-dev libyaml-cpp-dev libcli11-dev libnanoflann-dev catch2
   libprotobuf-dev libonnx-dev  # learn/onnx_io.cpp: the ONNX protobuf classes
-  zlib1g-dev  # learn/archive_check.cpp: CRC-32 and inflate of checkpoint records
+  libzip-dev  # learn/archive_check.cpp: checkpoint archives, CRC-32 of every record
   clang libclang-rt-14-dev libomp-dev  # scripts/fuzz.sh: libFuzzer, ASan/UBSan runtimes, OpenMP for clang
 )
 missing=()
