@@ -21,7 +21,7 @@ add_library(gradnav_fuzz_readers STATIC
 target_compile_options(gradnav_fuzz_readers PRIVATE ${_fuzz_compile})
 # OpenMP stays off: a serial reader is faster per input and deterministic; the pragmas only parallelize loops.
 target_compile_options(gradnav_fuzz_readers PRIVATE -Wno-unknown-pragmas)
-target_link_libraries(gradnav_fuzz_readers PUBLIC Eigen3::Eigen yaml-cpp)
+target_link_libraries(gradnav_fuzz_readers PUBLIC Eigen3::Eigen yaml-cpp PRIVATE onnx_proto)
 
 set(GRADNAV_FUZZ_TARGETS fuzz_ply fuzz_splat fuzz_scene_yaml fuzz_trajectory_csv fuzz_env_config fuzz_onnx)
 foreach(t IN LISTS GRADNAV_FUZZ_TARGETS)
@@ -37,13 +37,12 @@ endforeach()
 option(GRADNAV_FUZZ_LIBTORCH "Build the LibTorch-based fuzz targets (train_config, checkpoint)" ON)
 if(GRADNAV_FUZZ_LIBTORCH)
   find_package(Torch REQUIRED)
-  find_package(ZLIB REQUIRED)
   add_library(gradnav_fuzz_learn STATIC
     ${_root}/learn/train_config.cpp ${_root}/learn/hover_env.cpp ${_root}/learn/shac.cpp ${_root}/learn/trainer.cpp
     ${_root}/learn/agent.cpp ${_root}/learn/checkpoint_io.cpp ${_root}/learn/networks.cpp
     ${_root}/learn/archive_check.cpp ${_root}/learn/policy_inputs.cpp ${_root}/sim/quad_dynamics.cpp)
   target_compile_options(gradnav_fuzz_learn PRIVATE ${_fuzz_compile})
-  target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch ZLIB::ZLIB)
+  target_link_libraries(gradnav_fuzz_learn PUBLIC gradnav_fuzz_readers torch PkgConfig::LIBZIP)
   # <torch/torch.h> dominates the build: precompile it once for the library and the checkpoint target.
   target_precompile_headers(gradnav_fuzz_learn PRIVATE <torch/torch.h>)
   foreach(t fuzz_train_config fuzz_checkpoint)
