@@ -1,4 +1,5 @@
-// Integrity check of a checkpoint file before LibTorch reads it (learn/shac.h load, read_config_text).
+// Integrity check of a checkpoint file before LibTorch reads it (learn/checkpoint_io.h, under every trainer's load
+// and read_config_text).
 // A checkpoint is a zip archive (LibTorch's PyTorchStreamWriter, stored records). LibTorch 1.13 reads it without
 // checking the records' CRC-32, so a flipped bit in a TorchScript code record reaches its script parser, which
 // can crash the process (SIGSEGV, found by fuzz/fuzz_checkpoint.cpp). libzip opens the archive with its
