@@ -53,7 +53,9 @@ if(GRADNAV_BUILD_TESTS)
   include(Catch)
 endif()
 
-# One library per module folder, in dependency order: render <- planning <- sim <- learn <- experiments.
+# One library per module folder, in dependency order: core <- render <- planning <- sim <- learn <- experiments.
+# core/ (errors, YAML reading, atomic writes, conventions) is what every other module needs, so it is always built.
+add_subdirectory(core)
 foreach(module render planning sim learn)
   option(GRADNAV_WITH_${module} "Build the ${module}/ module" ON)
   if(GRADNAV_WITH_${module} AND EXISTS ${CMAKE_SOURCE_DIR}/${module}/CMakeLists.txt)

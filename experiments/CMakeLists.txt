@@ -1,7 +1,7 @@
 find_package(CLI11 QUIET)
 # Programs: the `gradnav` CLI and the benchmarks. Command families are added as their modules land.
 set(GRADNAV_CLI_SOURCES gradnav_main.cpp cli_scene.cpp cli_render.cpp)
-set(GRADNAV_CLI_LIBS gradnav_render)
+set(GRADNAV_CLI_LIBS gradnav_core gradnav_render)
 if(TARGET gradnav_planning)
   list(APPEND GRADNAV_CLI_SOURCES cli_plan.cpp)
   list(APPEND GRADNAV_CLI_LIBS gradnav_planning)

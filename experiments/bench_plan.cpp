@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "planning/planner.h"
-#include "render/error.h"
 #include "render/scene_synth.h"
 
 using namespace gradnav;

@@ -13,7 +13,7 @@
 #include <thread>
 #include <ctime>
 
-#include "render/conventions.h"
+#include "core/conventions.h"
 #include "render/rasterizer.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"

@@ -15,10 +15,10 @@
 #include <sstream>
 #include <string>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
 #include "learn/encoder_pretrain.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

@@ -29,6 +29,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
 #include "experiments/experiment_programs.h"
@@ -37,7 +38,6 @@
 #include "learn/ppo.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

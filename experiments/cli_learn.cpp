@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
 #include "experiments/exp_common.h"
@@ -13,7 +14,6 @@
 #include "learn/hover_env.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

@@ -1,6 +1,6 @@
 // Helpers shared by the training command families (cli_learn.cpp, cli_experiment.cpp, cli_encoder.cpp): text
-// files in and out (results written atomically: temp file + rename), the training environment a config asks
-// for, and durations for progress lines.
+// files in and out (core/file_io.h: results written atomically), the training environment a config asks for,
+// and durations for progress lines.
 #pragma once
 
 #include <cmath>
@@ -11,29 +11,12 @@
 #include <sstream>
 #include <string>
 
+#include "core/error.h"
+#include "core/file_io.h"
 #include "learn/hover_env.h"
 #include "learn/train_config.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
-
-inline std::string read_text(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error(path + ": cannot read");
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-inline void write_text_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw Error(path + ": cannot write");
-    f << text;
-  }
-  std::filesystem::rename(tmp, path);
-}
 
 // "3m07s", "1h02m"; "--" when unknown.
 inline std::string fmt_duration(double s) {

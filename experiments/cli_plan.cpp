@@ -4,11 +4,11 @@
 #include <memory>
 #include <string>
 
+#include "core/error.h"
 #include "experiments/commands.h"
 #include "planning/figure.h"
 #include "planning/octomap_export.h"
 #include "planning/planner.h"
-#include "render/error.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"
 

@@ -2,9 +2,9 @@
 #include <cstdio>
 #include <memory>
 
+#include "core/conventions.h"
+#include "core/error.h"
 #include "experiments/commands.h"
-#include "render/conventions.h"
-#include "render/error.h"
 #include "render/image_io.h"
 #include "render/rasterizer.h"
 #include "render/scene.h"

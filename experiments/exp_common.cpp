@@ -8,9 +8,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/run_lib.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

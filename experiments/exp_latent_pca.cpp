@@ -30,11 +30,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

@@ -15,10 +15,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/experiment_programs.h"
 #include "experiments/sim_timing.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

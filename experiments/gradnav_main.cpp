@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <exception>
 
+#include "core/error.h"
 #include "experiments/commands.h"
-#include "render/error.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"gradnav: vision-based drone navigation in Gaussian-splat scenes (GRaD-Nav in C++)"};

@@ -17,8 +17,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

@@ -14,7 +14,7 @@ set(_fuzz_link -fsanitize=fuzzer,${GRADNAV_FUZZ_SANITIZERS})
 set(_root ${CMAKE_SOURCE_DIR})
 add_library(gradnav_fuzz_readers STATIC
   ${_root}/render/splat_io.cpp ${_root}/render/gaussian_cloud.cpp ${_root}/render/camera.cpp
-  ${_root}/render/scene.cpp ${_root}/render/yaml_util.cpp
+  ${_root}/render/scene.cpp ${_root}/core/yaml_reader.cpp ${_root}/core/file_io.cpp
   ${_root}/planning/trajectory.cpp
   ${_root}/sim/quad_config.cpp ${_root}/sim/nav_env_config.cpp
   ${_root}/learn/onnx_io.cpp)

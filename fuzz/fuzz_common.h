@@ -17,7 +17,7 @@
 #include <string>
 #include <typeinfo>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::fuzz {
 

@@ -1,7 +1,7 @@
 // libFuzzer target: scene YAML (render/scene.h, SceneSpec::load) and through it the strict YAML reader
-// (render/yaml_util.h) and camera validation.
+// (core/yaml_reader.h) and camera validation.
+#include "core/error.h"
 #include "fuzz/fuzz_common.h"
-#include "render/error.h"
 #include "render/scene.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {

@@ -8,5 +8,5 @@ endif()
 file(GLOB GRADNAV_LEARN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(gradnav_learn STATIC ${GRADNAV_LEARN_SOURCES})
 find_package(ZLIB REQUIRED)  # archive_check.cpp: CRC-32 and inflate of checkpoint records
-target_link_libraries(gradnav_learn PUBLIC gradnav_sim torch ZLIB::ZLIB)
+target_link_libraries(gradnav_learn PUBLIC gradnav_core gradnav_sim torch ZLIB::ZLIB)
 target_precompile_headers(gradnav_learn PRIVATE <torch/torch.h>)

@@ -9,7 +9,7 @@
 #include <system_error>
 #include <vector>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

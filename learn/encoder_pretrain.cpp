@@ -10,8 +10,8 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 #include "sim/nav_env.h"
 
 namespace gradnav::learn {

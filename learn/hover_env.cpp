@@ -5,7 +5,7 @@
 #include <ATen/ATen.h>
 #include <ATen/CPUGeneratorImpl.h>
 
-#include "render/error.h"
+#include "core/error.h"
 #include "sim/quad_dynamics.h"
 
 namespace gradnav::learn {

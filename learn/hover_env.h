@@ -15,8 +15,8 @@
 
 #include <Eigen/Core>
 
+#include "core/yaml_reader.h"
 #include "learn/train_env.h"
-#include "render/yaml_util.h"
 #include "sim/quad_config.h"
 
 namespace gradnav::learn {

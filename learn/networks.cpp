@@ -8,8 +8,8 @@
 
 #include <torch/script.h>
 
+#include "core/error.h"
 #include "learn/onnx_io.h"
-#include "render/error.h"
 
 namespace gradnav::learn {
 

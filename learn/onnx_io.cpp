@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string_view>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn::onnx {
 

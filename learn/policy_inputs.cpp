@@ -4,7 +4,7 @@
 
 #include <ATen/ATen.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

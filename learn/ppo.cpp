@@ -6,7 +6,7 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

@@ -11,8 +11,8 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <c10/core/CPUAllocator.h>
 
+#include "core/error.h"
 #include "learn/archive_check.h"
-#include "render/error.h"
 
 namespace gradnav::learn {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

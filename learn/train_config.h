@@ -41,9 +41,9 @@
 #include <string>
 #include <vector>
 
+#include "core/yaml_reader.h"
 #include "learn/hover_env.h"
 #include "learn/policy_inputs.h"
-#include "render/yaml_util.h"
 #include "sim/nav_env_config.h"
 
 namespace gradnav::learn {

@@ -9,5 +9,5 @@ file(GLOB GRADNAV_PLANNING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 add_library(gradnav_planning STATIC ${GRADNAV_PLANNING_SOURCES})
 target_include_directories(gradnav_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(gradnav_planning
-  PUBLIC gradnav_render
+  PUBLIC gradnav_core gradnav_render
   PRIVATE Ceres::ceres fcl ${OMPL_LIBRARIES} ${OCTOMAP_LIBRARIES})

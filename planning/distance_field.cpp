@@ -7,7 +7,7 @@
 
 #include <omp.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::planning {
 

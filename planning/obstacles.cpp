@@ -4,11 +4,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 
-#include "render/error.h"
+#include "core/error.h"
+#include "core/file_io.h"
 
 namespace gradnav::planning {
 
@@ -109,8 +109,7 @@ std::vector<Eigen::Vector3f> obstacle_points(const ObstacleSet& obstacles, doubl
 
 void write_obstacle_ply(const std::string& path, const ObstacleSet& obstacles, double spacing) {
   const std::vector<Eigen::Vector3f> pts = obstacle_points(obstacles, spacing);
-  const std::string tmp = path + ".tmp";
-  {
+  write_file_atomic(path, [&](const std::string& tmp) {
     std::ofstream out(tmp, std::ios::binary);
     if (!out) throw Error(path + ": cannot open for writing");
     out << "ply\nformat binary_little_endian 1.0\ncomment gradnav obstacle points (ellipsoids at "
@@ -125,10 +124,7 @@ void write_obstacle_ply(const std::string& path, const ObstacleSet& obstacles, d
       out.write(reinterpret_cast<const char*>(rgb), 3);
     }
     if (!out) throw Error(path + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(path + ": cannot rename temporary file: " + ec.message());
+  });
 }
 
 }  // namespace gradnav::planning

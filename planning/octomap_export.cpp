@@ -5,7 +5,7 @@
 
 #include <octomap/OcTree.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::planning {
 

@@ -17,7 +17,7 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::planning {
 

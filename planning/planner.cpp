@@ -2,16 +2,15 @@
 
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 
 #include <yaml-cpp/yaml.h>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
+#include "core/file_io.h"
+#include "core/yaml_reader.h"
 #include "render/splat_io.h"
-#include "render/yaml_util.h"
 
 namespace gradnav::planning {
 
@@ -165,16 +164,7 @@ void write_plan_yaml(const std::string& path, const PlanningScene& scene, const 
   out << YAML::Key << "route_errors" << YAML::Value << YAML::Flow << r.validation.route_errors;
   out << YAML::EndMap;
   out << YAML::EndMap;
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw Error(path + ": cannot open for writing");
-    f << out.c_str() << "\n";
-    if (!f) throw Error(path + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(path + ": cannot rename temporary file: " + ec.message());
+  write_text_atomic(path, std::string(out.c_str()) + "\n");
 }
 
 }  // namespace gradnav::planning

@@ -8,7 +8,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "render/error.h"
+#include "core/error.h"
+#include "core/file_io.h"
 
 namespace gradnav::planning {
 
@@ -34,22 +35,14 @@ std::string trajectory_yaml_path(const std::string& csv_path) {
 }
 
 void write_trajectory_csv(const std::string& path, const ReferenceTrajectory& tr) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw Error(path + ": cannot open for writing");
-    out << kTrajectoryCsvHeader << "\n";
-    char line[512];
-    for (const TrajectorySample& s : tr.samples) {
-      std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", s.t, s.p_W.x(), s.p_W.y(),
-                    s.p_W.z(), s.v_W.x(), s.v_W.y(), s.v_W.z(), s.a_W.x(), s.a_W.y(), s.a_W.z());
-      out << line;
-    }
-    if (!out) throw Error(path + ": write failed");
+  std::string text = std::string(kTrajectoryCsvHeader) + "\n";
+  char line[512];
+  for (const TrajectorySample& s : tr.samples) {
+    std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", s.t, s.p_W.x(), s.p_W.y(),
+                  s.p_W.z(), s.v_W.x(), s.v_W.y(), s.v_W.z(), s.a_W.x(), s.a_W.y(), s.a_W.z());
+    text += line;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(path + ": cannot rename temporary file: " + ec.message());
+  write_text_atomic(path, text);
 }
 
 ReferenceTrajectory read_trajectory_csv(const std::string& path) {

@@ -1,5 +1,5 @@
 // A reference trajectory as the simulator consumes it: samples at a fixed time step (kPolicyDt,
-// render/conventions.h) of time t (s), position p_W (m), velocity v_W (m/s) and acceleration a_W (m/s^2), in
+// core/conventions.h) of time t (s), position p_W (m), velocity v_W (m/s) and acceleration a_W (m/s^2), in
 // the world frame.
 //
 // File format: CSV with the header line "t,px,py,pz,vx,vy,vz,ax,ay,az" and one sample per line; t starts at 0

@@ -6,7 +6,7 @@
 
 #include <ceres/ceres.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::planning {
 

@@ -1,4 +1,4 @@
-// Pinhole camera intrinsics (no distortion), OpenCV axes (render/conventions.h). A pixel (u, v) covers
+// Pinhole camera intrinsics (no distortion), OpenCV axes (core/conventions.h). A pixel (u, v) covers
 // [u, u+1) x [v, v+1); a point p_C projects to (fx * x/z + cx, fy * y/z + cy) in those continuous coordinates.
 #pragma once
 

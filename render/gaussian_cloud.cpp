@@ -1,6 +1,6 @@
 #include "render/gaussian_cloud.h"
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav {
 

@@ -6,7 +6,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "render/error.h"
+#include "core/error.h"
+#include "core/file_io.h"
 
 namespace gradnav {
 
@@ -54,15 +55,16 @@ cv::Mat rgb_depth_panel(const ImageBatch& batch, int i, float max_depth, int min
 void write_image(const std::string& path, const cv::Mat& image) {
   const std::filesystem::path p(path);
   if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
-  const std::string tmp = (p.parent_path() / (".tmp." + p.filename().string())).string();
-  bool ok = false;
-  try {
-    ok = cv::imwrite(tmp + p.extension().string(), image);
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": cannot write image: " + e.what());
-  }
-  if (!ok) throw Error(path + ": cannot write image (unsupported extension or unwritable folder)");
-  std::filesystem::rename(tmp + p.extension().string(), path);
+  // The temporary name ends in the target's, so imwrite picks the format from the same extension.
+  write_file_atomic(path, [&](const std::string& tmp) {
+    bool ok = false;
+    try {
+      ok = cv::imwrite(tmp, image);
+    } catch (const cv::Exception& e) {
+      throw Error(path + ": cannot write image: " + e.what());
+    }
+    if (!ok) throw Error(path + ": cannot write image (unsupported extension or unwritable folder)");
+  });
 }
 
 }  // namespace gradnav

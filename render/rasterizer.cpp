@@ -11,7 +11,7 @@
 
 #include <immintrin.h>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav {
 

@@ -1,10 +1,10 @@
 #include "render/scene.h"
 
 #include <filesystem>
-#include <fstream>
 
-#include "render/error.h"
-#include "render/yaml_util.h"
+#include "core/error.h"
+#include "core/file_io.h"
+#include "core/yaml_reader.h"
 
 namespace gradnav {
 
@@ -129,14 +129,7 @@ void SceneSpec::save(const std::string& yaml_path) const {
       << YAML::Key << "cy" << YAML::Value << camera.cy << YAML::EndMap;
   out << YAML::Key << "seed" << YAML::Value << seed;
   out << YAML::EndMap;
-  const std::string tmp = yaml_path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw Error(yaml_path + ": cannot open for writing");
-    f << out.c_str() << "\n";
-    if (!f) throw Error(yaml_path + ": write failed");
-  }
-  fs::rename(tmp, yaml_path);
+  write_text_atomic(yaml_path, std::string(out.c_str()) + "\n");
 }
 
 }  // namespace gradnav

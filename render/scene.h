@@ -1,5 +1,5 @@
 // A scene: one splat file plus what a task needs to know about it, read from and written to a scene YAML.
-// All coordinates are in the world frame W (metric, z up; render/conventions.h). The splat file may be
+// All coordinates are in the world frame W (metric, z up; core/conventions.h). The splat file may be
 // expressed in another frame; `transform` maps it into W: x_W = scale * R * x_file + t.
 //
 // scene.yaml keys (unknown keys are rejected):

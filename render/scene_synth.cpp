@@ -20,22 +20,17 @@
 // on target_gaussians, so the size knob changes only the surface density.
 #include "render/scene_synth.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
-#include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <random>
-#include <sstream>
-#include <thread>
 
-#include "render/error.h"
+#include "core/error.h"
+#include "core/file_io.h"
 #include "render/splat_io.h"
 
 namespace gradnav {
@@ -1018,12 +1013,7 @@ std::string write_scene(const SynthScene& scene, const std::string& dir) {
   const fs::path final_dir = fs::absolute(dir);
   // Write both files into a private folder beside the targets, then rename them into place, PLY first: a
   // reader that finds the YAML also finds its complete PLY, and concurrent writers never share a temp file.
-  static std::atomic<unsigned> counter{0};
-  std::ostringstream tag;
-  tag << ".tmp-" << scene.spec.name << "-" << ::getpid() << "-"
-      << std::hash<std::thread::id>()(std::this_thread::get_id()) << "-" << counter++ << "-"
-      << std::chrono::steady_clock::now().time_since_epoch().count();
-  const fs::path tmp_dir = final_dir / tag.str();
+  const fs::path tmp_dir = temp_path_beside((final_dir / scene.spec.name).string());
   fs::create_directories(tmp_dir, ec);
   if (ec) throw Error("write_scene: cannot create directory '" + tmp_dir.string() + "': " + ec.message());
   const std::string ply_name = scene.spec.name + ".ply", yaml_name = scene.spec.name + ".yaml";

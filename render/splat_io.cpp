@@ -1,7 +1,6 @@
 #include "render/splat_io.h"
 
 #include <algorithm>
-#include <atomic>
 #include <charconv>
 #include <cerrno>
 #include <cmath>
@@ -16,9 +15,8 @@
 #include <system_error>
 #include <vector>
 
-#include <unistd.h>
-
-#include "render/error.h"
+#include "core/error.h"
+#include "core/file_io.h"
 
 namespace gradnav {
 namespace {
@@ -731,50 +729,39 @@ void write_ply(const std::string& path, const GaussianCloud& cloud, PlyFormat fo
   const std::size_t row = 3 + (cloud.normals.empty() ? 0 : 3) + 3 * std::size_t(cloud.num_sh_coeffs()) + 1 + 3 + 4;
   const std::string header = ply_header(cloud, format);
 
-  // The temp file sits beside the target so that the rename stays on one filesystem (atomic).
-  static std::atomic<unsigned> counter{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw Error(path + ": cannot write: " + std::strerror(errno));
-  bool ok = std::fwrite(header.data(), 1, header.size(), f) == header.size();
-  if (format == PlyFormat::kBinaryLittleEndian) {
-    // In blocks, so that the staging buffer stays small for huge clouds.
-    constexpr std::size_t kBlock = 1 << 16;
-    std::vector<float> buf(std::min(n, kBlock) * row);
-    for (std::size_t b = 0; ok && b < n; b += kBlock) {
-      const std::size_t m = std::min(kBlock, n - b);
-      for (std::size_t i = 0; i < m; ++i) pack_row(cloud, b + i, buf.data() + i * row);
-      ok = std::fwrite(buf.data(), sizeof(float), m * row, f) == m * row;
-    }
-  } else {
-    std::vector<float> vals(row);
-    std::string line;
-    char num[64];
-    for (std::size_t i = 0; ok && i < n; ++i) {
-      pack_row(cloud, i, vals.data());
-      line.clear();
-      for (std::size_t k = 0; k < row; ++k) {
-        // Shortest representation that reads back to the same float (exact round trip, locale-independent).
-        const auto r = std::to_chars(num, num + sizeof num, vals[k]);
-        if (k) line += ' ';
-        line.append(num, r.ptr);
+  write_file_atomic(path, [&](const std::string& tmp) {
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) throw Error(path + ": cannot write: " + std::strerror(errno));
+    bool ok = std::fwrite(header.data(), 1, header.size(), f) == header.size();
+    if (format == PlyFormat::kBinaryLittleEndian) {
+      // In blocks, so that the staging buffer stays small for huge clouds.
+      constexpr std::size_t kBlock = 1 << 16;
+      std::vector<float> buf(std::min(n, kBlock) * row);
+      for (std::size_t b = 0; ok && b < n; b += kBlock) {
+        const std::size_t m = std::min(kBlock, n - b);
+        for (std::size_t i = 0; i < m; ++i) pack_row(cloud, b + i, buf.data() + i * row);
+        ok = std::fwrite(buf.data(), sizeof(float), m * row, f) == m * row;
       }
-      line += '\n';
-      ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
+    } else {
+      std::vector<float> vals(row);
+      std::string line;
+      char num[64];
+      for (std::size_t i = 0; ok && i < n; ++i) {
+        pack_row(cloud, i, vals.data());
+        line.clear();
+        for (std::size_t k = 0; k < row; ++k) {
+          // Shortest representation that reads back to the same float (exact round trip, locale-independent).
+          const auto r = std::to_chars(num, num + sizeof num, vals[k]);
+          if (k) line += ' ';
+          line.append(num, r.ptr);
+        }
+        line += '\n';
+        ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
+      }
     }
-  }
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw Error(path + ": write failed: " + why);
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw Error(path + ": cannot replace file: " + ec.message());
-  }
+    ok = (std::fclose(f) == 0) && ok;
+    if (!ok) throw Error(path + ": write failed: " + std::strerror(errno));
+  });
 }
 
 CloudStats compute_stats(const GaussianCloud& cloud) {

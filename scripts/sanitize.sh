@@ -2,7 +2,7 @@
 # Builds gradnav with AddressSanitizer + UndefinedBehaviorSanitizer (GRADNAV_SANITIZE=ON, RelWithDebInfo) and runs
 # the CTest suite under them. Any sanitizer report fails the test that triggered it (UBSan does not recover).
 #   scripts/sanitize.sh [--quick] [extra ctest args]
-#     --quick   only the render and planning tests (no LibTorch), in build-asan-quick: the CI-sized run
+#     --quick   only the core, render and planning tests (no LibTorch), in build-asan-quick: the CI-sized run
 # Env: GRADNAV_ASAN_BUILD_DIR (default build-asan, or build-asan-quick with --quick), GRADNAV_JOBS (build jobs, default 2),
 #      GRADNAV_TEST_JOBS (ctest jobs, default 2). docs/reliability.md lists the times and the options below.
 set -euo pipefail
@@ -14,8 +14,8 @@ if [ $quick = 1 ]; then
   # Its own build folder with sim/ and learn/ off, so that the `gradnav` binary the CLI tests run needs no LibTorch.
   BUILD_DIR=${GRADNAV_ASAN_BUILD_DIR:-build-asan-quick}
   modules=(-DGRADNAV_WITH_planning=ON -DGRADNAV_WITH_sim=OFF -DGRADNAV_WITH_learn=OFF)
-  targets=(test_render test_planning gradnav)
-  filter=(-R "^(render|planning):")
+  targets=(test_core test_render test_planning gradnav)
+  filter=(-R "^(core|render|planning):")
 else
   BUILD_DIR=${GRADNAV_ASAN_BUILD_DIR:-build-asan}
   modules=(-DGRADNAV_WITH_planning=ON -DGRADNAV_WITH_sim=ON -DGRADNAV_WITH_learn=ON)

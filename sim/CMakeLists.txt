@@ -10,7 +10,7 @@ find_package(Threads REQUIRED)
 
 file(GLOB GRADNAV_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(gradnav_sim STATIC ${GRADNAV_SIM_SOURCES})
-target_link_libraries(gradnav_sim PUBLIC gradnav_render gradnav_planning torch Threads::Threads OpenMP::OpenMP_CXX)
+target_link_libraries(gradnav_sim PUBLIC gradnav_core gradnav_render gradnav_planning torch Threads::Threads OpenMP::OpenMP_CXX)
 
 # Imported targets are local to the directory that found them; tests/ and experiments/ link gradnav_sim, so
 # the Torch targets (and what they pull in) must be visible there too.

@@ -11,9 +11,9 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <ATen/Parallel.h>
 
+#include "core/conventions.h"
+#include "core/error.h"
 #include "planning/planner.h"
-#include "render/conventions.h"
-#include "render/error.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"
 

@@ -13,7 +13,7 @@
 //                 right), row-major; w_next = the waypoint the reward pulls to (world frame, m), so that the critic
 //                 can tell a drone that reached a waypoint from one that missed it at the same spot.
 //   rgb           [N, H, W, 3] in [0, 1]; depth [N, H, W] metres along the optical axis. No gradient: rendered
-//                 from detached poses T_WC = T_WB T_BC (render/conventions.h).
+//                 from detached poses T_WC = T_WB T_BC (core/conventions.h).
 //   reward r_t    [N], the sum of the weighted terms of reward_term_names() (paper reward table, per env; a
 //                 NaN or Inf sum is replaced by 0 and counted in StepResult::nonfinite_rewards):
 //                 survival (not early-terminated), |v|^2, pose min(|q - q0|, |q + q0|) (q0 = level at the start

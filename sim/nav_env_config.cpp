@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <sstream>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 
 namespace gradnav::sim {
 

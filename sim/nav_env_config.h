@@ -46,7 +46,7 @@
 #include <cstdint>
 #include <string>
 
-#include "render/yaml_util.h"
+#include "core/yaml_reader.h"
 #include "sim/obstacle_index.h"
 #include "sim/quad_config.h"
 

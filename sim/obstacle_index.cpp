@@ -4,7 +4,7 @@
 
 #include <nanoflann.hpp>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::sim {
 

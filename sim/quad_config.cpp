@@ -2,8 +2,8 @@
 
 #include <sstream>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 
 namespace gradnav::sim {
 

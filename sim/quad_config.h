@@ -32,7 +32,7 @@
 
 #include <Eigen/Core>
 
-#include "render/yaml_util.h"
+#include "core/yaml_reader.h"
 
 namespace gradnav::sim {
 

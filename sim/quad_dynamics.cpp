@@ -5,8 +5,8 @@
 #include <ATen/ATen.h>
 #include <ATen/CPUGeneratorImpl.h>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 
 namespace gradnav::sim {
 

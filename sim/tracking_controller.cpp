@@ -7,7 +7,7 @@
 #include <ATen/ATen.h>
 #include <Eigen/Geometry>
 
-#include "render/conventions.h"
+#include "core/conventions.h"
 
 namespace gradnav::sim {
 

@@ -8,12 +8,12 @@
 #include <torch/script.h>
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "learn/hover_env.h"
 #include "learn/networks.h"
 #include "learn/policy_inputs.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
-#include "render/error.h"
 #include "sim/nav_env.h"
 
 using namespace gradnav;

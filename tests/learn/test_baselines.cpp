@@ -8,10 +8,10 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "learn/bptt.h"
 #include "learn/hover_env.h"
 #include "learn/ppo.h"
-#include "render/error.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;

@@ -15,26 +15,18 @@
 #include <caffe2/serialize/inline_container.h>
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "learn/hover_env.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
-#include "render/error.h"
+#include "tests/temp_dir.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
+using gradnav::test::TempDir;
 namespace fs = std::filesystem;
 
 namespace {
-
-struct TempDir {
-  fs::path dir = fs::temp_directory_path() / ("gradnav_ckpt_faults_" + std::to_string(::getpid()));
-  TempDir() { fs::create_directories(dir); }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-};
 
 TrainConfig tiny_hover_config() {
   return TrainConfig::parse(R"(
@@ -83,7 +75,7 @@ void check_refused(ShacTrainer& t, const std::string& path) {
 }  // namespace
 
 TEST_CASE("corrupted checkpoints are refused with a gradnav::Error naming the file", "[learn][faults]") {
-  TempDir tmp;
+  TempDir tmp("ckpt_faults");
   const TrainConfig cfg = tiny_hover_config();
   HoverEnv env(cfg.hover);
   ShacTrainer trainer(cfg, env);

@@ -7,9 +7,9 @@
 
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "learn/encoder_pretrain.h"
 #include "learn/networks.h"
-#include "render/error.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;

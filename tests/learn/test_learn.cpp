@@ -7,11 +7,11 @@
 #include <torch/script.h>
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "learn/hover_env.h"
 #include "learn/networks.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
-#include "render/error.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;

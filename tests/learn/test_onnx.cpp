@@ -10,9 +10,9 @@
 
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "learn/networks.h"
 #include "learn/onnx_io.h"
-#include "render/error.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;

@@ -12,8 +12,8 @@
 #include "planning/octomap_export.h"
 
 #include <octomap/OcTree.h>
+#include "core/error.h"
 #include "planning_test_scenes.h"
-#include "render/error.h"
 
 using namespace gradnav;
 using namespace gradnav::planning;

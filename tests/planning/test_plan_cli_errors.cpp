@@ -17,23 +17,16 @@
 #include "planning_test_scenes.h"
 #include "render/scene.h"
 #include "render/splat_io.h"
+#include "tests/temp_dir.h"
 
 namespace fs = std::filesystem;
 using namespace gradnav;
+using gradnav::test::TempDir;
 
 namespace {
 
 // The gradnav binary of this build tree: <build>/experiments/gradnav beside <build>/tests/test_planning.
 fs::path gradnav_binary() { return fs::read_symlink("/proc/self/exe").parent_path().parent_path() / "experiments" / "gradnav"; }
-
-struct TempDir {
-  fs::path dir = fs::temp_directory_path() / ("gradnav_plan_cli_" + std::to_string(::getpid()));
-  TempDir() { fs::create_directories(dir); }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
 
 struct Run {
   int exit_code = -1;  // -1: killed by a signal
@@ -78,7 +71,7 @@ void check_one_clear_line(const Run& r, const std::string& expected) {
 TEST_CASE("gradnav plan: a start inside an obstacle exits 2 with one line naming the start",
           "[planning][cli][failure]") {
   REQUIRE(fs::exists(gradnav_binary()));  // build the `gradnav` target with the tests
-  TempDir tmp;
+  TempDir tmp("plan_cli");
   GaussianCloud cloud = planning::test::corridor_cloud();
   cloud.add({1.0f, 0.0f, 1.0f}, {0.2f, 0.2f, 0.2f}, Eigen::Quaternionf::Identity(), 0.95f, {1, 0, 0});
   const std::string yaml = write_scene(tmp, cloud, planning::test::corridor_spec());
@@ -90,7 +83,7 @@ TEST_CASE("gradnav plan: a start inside an obstacle exits 2 with one line naming
 
 TEST_CASE("gradnav plan: an enclosed goal exits 2 with one line naming the goal", "[planning][cli][failure]") {
   REQUIRE(fs::exists(gradnav_binary()));
-  TempDir tmp;
+  TempDir tmp("plan_cli");
   GaussianCloud cloud = planning::test::corridor_cloud();
   planning::test::add_room(cloud, {7.4f, -0.6f, 0.4f}, {8.6f, 0.6f, 1.6f});  // a closed box around the goal
   SceneSpec spec = planning::test::corridor_spec();
@@ -105,7 +98,7 @@ TEST_CASE("gradnav plan: an enclosed goal exits 2 with one line naming the goal"
 TEST_CASE("gradnav plan: a missing or malformed scene exits 2 with one line naming the file or key",
           "[planning][cli][failure]") {
   REQUIRE(fs::exists(gradnav_binary()));
-  TempDir tmp;
+  TempDir tmp("plan_cli");
   const std::string missing = (tmp.dir / "nope.yaml").string();
   check_one_clear_line(run_plan(tmp, "--scene " + missing), missing);
 
@@ -124,7 +117,7 @@ TEST_CASE("gradnav plan: a missing or malformed scene exits 2 with one line nami
 TEST_CASE("gradnav plan: an output name whose parameter YAML is the scene file is refused, the scene kept",
           "[planning][cli][failure]") {
   REQUIRE(fs::exists(gradnav_binary()));
-  TempDir tmp;
+  TempDir tmp("plan_cli");
   const std::string yaml = write_scene(tmp, planning::test::corridor_cloud(), planning::test::corridor_spec());
   // -o scene.csv would put its parameter YAML at scene.yaml, the scene itself.
   const Run r = run_plan(tmp, "--scene " + yaml, tmp.dir / "scene.csv");

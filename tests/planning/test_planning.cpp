@@ -3,10 +3,10 @@
 
 #include <filesystem>
 
+#include "core/conventions.h"
+#include "core/error.h"
 #include "planning/planner.h"
 #include "planning_test_scenes.h"
-#include "render/conventions.h"
-#include "render/error.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"
 

@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/error.h"
 #include "planning/bspline.h"
 #include "planning/trajectory.h"
 #include "planning/trajectory_opt.h"
-#include "render/error.h"
 
 using namespace gradnav;
 using namespace gradnav::planning;

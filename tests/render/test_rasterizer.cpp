@@ -6,7 +6,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "render/conventions.h"
+#include "core/conventions.h"
 #include "render/rasterizer.h"
 
 using namespace gradnav;

@@ -10,23 +10,16 @@
 #include <string>
 #include <vector>
 
-#include "render/error.h"
+#include "core/error.h"
 #include "render/scene.h"
 #include "render/splat_io.h"
+#include "tests/temp_dir.h"
 
 namespace fs = std::filesystem;
 using gradnav::SceneSpec;
+using gradnav::test::TempDir;
 
 namespace {
-
-struct TempDir {
-  fs::path dir = fs::temp_directory_path() / ("gradnav_scene_errors_" + std::to_string(::getpid()));
-  TempDir() { fs::create_directories(dir); }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
 
 // A valid scene, one top-level key per entry, so that a case can replace or drop one key.
 const std::vector<std::pair<std::string, std::string>> kValid = {
@@ -80,12 +73,12 @@ struct Case {
 }  // namespace
 
 TEST_CASE("the base scene of these tests is valid", "[scene_errors]") {
-  TempDir tmp;
+  TempDir tmp("scene_errors");
   CHECK(load_error(tmp, scene_with("name", "small")) == "");
 }
 
 TEST_CASE("every invalid scene value gives one line naming the file and the key", "[scene_errors]") {
-  TempDir tmp;
+  TempDir tmp("scene_errors");
   const std::vector<Case> cases = {
       // unknown keys, at the top level and nested; the message lists the allowed keys
       {"unknown top-level key", scene_with("strat", "[0, 0, 1]"), {"unknown key 'strat'", "allowed: name, splat"}},
@@ -152,7 +145,7 @@ TEST_CASE("every invalid scene value gives one line naming the file and the key"
 }
 
 TEST_CASE("a missing scene file or splat file is an error naming the path", "[scene_errors]") {
-  TempDir tmp;
+  TempDir tmp("scene_errors");
   const std::string missing = (tmp.dir / "nope.yaml").string();
   CHECK_THROWS_WITH(SceneSpec::load(missing), missing + ": file not found");
   // A directory used to escape as std::ios_base::failure from inside yaml-cpp (CLI: "internal error", exit 3).

@@ -10,8 +10,8 @@
 #include <set>
 #include <thread>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 #include "render/image_io.h"
 #include "render/rasterizer.h"
 #include "render/scene_synth.h"

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "render/error.h"
+#include "core/error.h"
 #include "render/splat_io.h"
 
 using Catch::Matchers::Contains;

@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 #include "render/scene_synth.h"
 #include "tests/sim/nav_test_scene.h"
 #include "sim/nav_env.h"

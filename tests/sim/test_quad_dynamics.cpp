@@ -7,7 +7,7 @@
 
 #include <Eigen/Geometry>
 
-#include "render/conventions.h"
+#include "core/conventions.h"
 #include "sim/quad_dynamics.h"
 
 using namespace gradnav;

@@ -1,5 +1,8 @@
 // The one place that owns gradnav's conventions (DESIGN §3). Every module includes this header instead of
-// restating a frame, an axis order or a constant. tests/render/test_conventions.cpp pins each of them.
+// restating a frame, an axis order or a constant. tests/core/test_conventions.cpp pins each of them.
+// It lives in core/, not render/: the frames, the [w, x, y, z] order, dt and gravity are the whole project's
+// (planning's sample time, sim's dynamics, learn's poses), and the camera frame and mount are part of the
+// vehicle's frame tree (sim places the camera with T_WB T_BC); render/ only consumes them.
 //
 //  - Units: SI (m, s, kg, rad).
 //  - World W: z up, gravity (0, 0, -9.81); x runs along the course from start to goal, y left.

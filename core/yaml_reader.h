@@ -1,6 +1,6 @@
-// Strict YAML reading shared by every file format of the project (scenes, configs). Each accessor names the
-// file and the key path in its error, and `check_keys` rejects unknown keys, so a typo never silently falls
-// back to a default.
+// Strict YAML reading shared by every file format of the project (scenes, the scene catalogue, configs). Each
+// accessor names the file and the key path in its error (a gradnav::Error), and `check_keys` rejects unknown
+// and repeated keys, so a typo never silently falls back to a default.
 #pragma once
 
 #include <initializer_list>

@@ -1,11 +1,11 @@
-#include "render/yaml_util.h"
+#include "core/yaml_reader.h"
 
 #include <cmath>
 #include <filesystem>
 #include <set>
 #include <sstream>
 
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::yaml {
 

@@ -1,8 +1,7 @@
-// Pins the conventions of render/conventions.h (DESIGN §3): if one of these fails, a frame or an order changed.
+// Pins the conventions of core/conventions.h (DESIGN §3): if one of these fails, a frame or an order changed.
 #include <catch2/catch.hpp>
 
-#include "render/camera.h"
-#include "render/conventions.h"
+#include "core/conventions.h"
 
 using namespace gradnav;
 
@@ -37,16 +36,4 @@ TEST_CASE("camera mount: OpenCV axes, 8 degrees up, at the paper's offset", "[co
   CHECK(x_C.isApprox(-Eigen::Vector3d::UnitY()));                   // image right = body right
   CHECK(y_C.z() < -0.9);                                             // image down = body down
   CHECK(T_BC.translation().isApprox(Eigen::Vector3d(0.152, 0.031, 0.012)));
-}
-
-TEST_CASE("pixel centres sit at (u + 0.5, v + 0.5): the principal point of an even image is a pixel corner",
-          "[conventions]") {
-  const PinholeCamera cam = PinholeCamera::from_fov(64, 36, 69.3, 42.5);
-  CHECK(cam.cx == Approx(32.0));
-  CHECK(cam.cy == Approx(18.0));
-  CHECK(cam.hfov_deg() == Approx(69.3));
-  const PinholeCamera paper = PinholeCamera::paper_drone(256, 144);
-  CHECK(paper.fx == Approx(185.18).margin(0.01));
-  CHECK(paper.hfov_deg() == Approx(69.3).margin(0.1));
-  CHECK(paper.vfov_deg() == Approx(42.5).margin(0.1));
 }
