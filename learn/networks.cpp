@@ -9,6 +9,7 @@
 #include <torch/script.h>
 
 #include "core/error.h"
+#include "core/file_io.h"
 #include "learn/onnx_io.h"
 
 namespace gradnav::learn {
@@ -260,13 +261,13 @@ void VisualEncoderImpl::save_backbone(const std::string& path) {
   root.register_module("features", to_jit(*features, "Features"));
   root.register_module("fc", to_jit(*fc, "Fc"));
   root.register_attribute("backbone", c10::StringType::get(), backbone_name);
-  const std::string tmp = path + ".tmp";
-  try {
-    root.save(tmp);
-  } catch (const std::exception& e) {
-    throw Error(path + ": cannot write the backbone weights (" + std::string(e.what()).substr(0, 200) + ")");
-  }
-  std::filesystem::rename(tmp, path);
+  write_file_atomic(path, [&](const std::string& tmp) {
+    try {
+      root.save(tmp);
+    } catch (const std::exception& e) {
+      throw Error(path + ": cannot write the backbone weights (" + std::string(e.what()).substr(0, 200) + ")");
+    }
+  });
 }
 
 // ------------------------------------------------------------------------------------------------ normalizer
@@ -439,13 +440,13 @@ void export_policy(const std::string& path, Actor& actor, CENet& cenet, VisualEn
   } catch (const std::exception& e) {
     throw Error("export: TorchScript compilation failed (" + std::string(e.what()).substr(0, 300) + ")");
   }
-  const std::string tmp = path + ".tmp";
-  try {
-    m.save(tmp);
-  } catch (const std::exception& e) {
-    throw Error(path + ": cannot write the TorchScript policy (" + std::string(e.what()).substr(0, 200) + ")");
-  }
-  std::filesystem::rename(tmp, path);
+  write_file_atomic(path, [&](const std::string& tmp) {
+    try {
+      m.save(tmp);
+    } catch (const std::exception& e) {
+      throw Error(path + ": cannot write the TorchScript policy (" + std::string(e.what()).substr(0, 200) + ")");
+    }
+  });
 }
 
 int64_t num_parameters(nn::Module& m) {

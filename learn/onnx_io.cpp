@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "core/error.h"
+#include "core/file_io.h"
 
 namespace gradnav::learn::onnx {
 
@@ -412,15 +413,7 @@ std::string serialize_model(const Model& model, bool float_data) {
 }
 
 void write_model(const std::string& path, const Model& model, bool float_data) {
-  const std::string bytes = serialize_model(model, float_data);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw Error(path + ": cannot write");
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    if (!f) throw Error(path + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
+  write_text_atomic(path, serialize_model(model, float_data));
 }
 
 std::vector<const Tensor*> match_parameters(const Model& model, const std::vector<ParamSpec>& specs,

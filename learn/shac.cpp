@@ -12,6 +12,7 @@
 #include <c10/core/CPUAllocator.h>
 
 #include "core/error.h"
+#include "core/file_io.h"
 #include "learn/archive_check.h"
 
 namespace gradnav::learn {
@@ -592,13 +593,13 @@ void ShacTrainer::save(const std::string& path) const {
   namespace fs = std::filesystem;
   const fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
-  const std::string tmp = path + ".tmp";
-  try {
-    ar.save_to(tmp);
-  } catch (const std::exception& e) {
-    throw Error(path + ": cannot write checkpoint (" + e.what() + ")");
-  }
-  fs::rename(tmp, path);
+  write_file_atomic(path, [&](const std::string& tmp) {
+    try {
+      ar.save_to(tmp);
+    } catch (const std::exception& e) {
+      throw Error(path + ": cannot write checkpoint (" + e.what() + ")");
+    }
+  });
 }
 
 namespace {

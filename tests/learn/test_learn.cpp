@@ -308,7 +308,8 @@ TEST_CASE("checkpoint round trip and identical resume", "[learn]") {
   b.train_epoch();
   const std::string path = dir + "/ckpt.pt";
   b.save(path);
-  CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
+  for (const auto& entry : std::filesystem::directory_iterator(dir))  // no temporary file left behind
+    CHECK(entry.path().filename().string().rfind(".tmp", 0) == std::string::npos);
   CHECK(ShacTrainer::read_config_text(path) == "task: hover\n");
 
   HoverEnv env_c(cfg.hover);
