@@ -8,3 +8,7 @@ if(GRADNAV_NATIVE)
 endif()
 # 64-byte vector values cross no ABI boundary here (all inline); silence GCC's note about their ABI.
 target_compile_options(gradnav_render PRIVATE -Wno-psabi)
+# The named-scene catalogue (render/scenes/*.yaml) is read from this checkout at run time; $GRADNAV_SCENE_CATALOG
+# overrides the folder for a binary run elsewhere (render/scene_catalog.h).
+set_source_files_properties(scene_catalog.cpp PROPERTIES
+  COMPILE_DEFINITIONS GRADNAV_SCENE_CATALOG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")

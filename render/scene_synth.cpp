@@ -621,84 +621,6 @@ double box_box_gap(const Eigen::AlignedBox3d& a, const Eigen::AlignedBox3d& b) {
   return gap.norm();
 }
 
-// ---------------------------------------------------------------------------------------------------------
-// Named scenes.
-
-struct NamedScene {
-  const char* name;
-  Vector3d start, gate;
-  std::vector<Vector3d> waypoints;
-  Vector3d goal;
-  bool long_course;
-  int seed;
-  std::vector<Vector3d> extra_route;  // also kept clear: the reference planner's destination (reference §6)
-};
-
-const std::vector<NamedScene>& named_scenes() {
-  static const std::vector<NamedScene> scenes = {
-      {"gate_left",
-       {0, 0, 1.35},
-       {6.1, 1.1, 1.45},
-       {{4.0, 0.9, 1.35}, {6.1, 1.1, 1.45}},
-       {8.0, 1.0, 1.3},
-       false,
-       11,
-       {}},
-      {"gate_mid",
-       {0, 0, 1.35},
-       {5.8, -0.1, 1.45},
-       {{4.0, 0.0, 1.35}, {5.8, -0.1, 1.45}},
-       {8.0, 0.0, 1.3},
-       false,
-       12,
-       {}},
-      {"gate_right",
-       {0, 0, 1.35},
-       {6.1, -1.2, 1.45},
-       {{4.0, -1.3, 1.35}, {6.1, -1.2, 1.45}},
-       {8.0, -1.0, 1.3},
-       false,
-       13,
-       {}},
-      // Held out of the curriculum (experiment curriculum): a gate position between the trained ones and a
-      // distractor layout (seed) no training scene has.
-      {"gate_heldout",
-       {0, 0, 1.35},
-       {6.0, 0.5, 1.45},
-       {{4.0, 0.45, 1.35}, {6.0, 0.5, 1.45}},
-       {8.0, 0.5, 1.3},
-       false,
-       18,
-       {}},
-      {"long_traj_mid",
-       {0, 0, 1.25},
-       {5.8, -0.1, 1.6},
-       {{5.8, -0.1, 1.6}, {7.6, 0.7, 1.3}, {9.7, 1.5, 0.9}, {11.8, 0.0, 1.5}},
-       {11.8, 0.0, 1.5},
-       true,
-       21,
-       {{13.0, -2.0, 1.4}}},
-      {"long_traj_right",
-       {0, 0, 1.25},
-       {6.0, -1.2, 1.5},
-       {{6.0, -1.2, 1.5}, {7.8, 0.6, 1.1}, {9.7, 1.4, 0.7}, {11.0, 0.5, 1.3}},
-       {11.0, 0.5, 1.3},
-       true,
-       22,
-       {{13.0, -2.0, 1.3}}},
-  };
-  return scenes;
-}
-
-const NamedScene& find_named(const std::string& name) {
-  for (const auto& s : named_scenes())
-    if (name == s.name) return s;
-  std::string list;
-  for (const auto& s : named_scenes()) list += std::string(list.empty() ? "" : ", ") + s.name;
-  throw Error("unknown scene '" + name + "': the named scenes are " + list +
-              " (or give the path of a scene .yaml file)");
-}
-
 // The gate as props: four bars and two legs with feet, in the gate's frame (normal = R.col(0)).
 Prop make_gate(const GateSpec& g) {
   Prop prop;
@@ -906,20 +828,8 @@ void place_props(Rng& rng, int count, double x0, double x1, double min_clear, do
 
 }  // namespace
 
-std::vector<std::string> named_scene_names() {
-  std::vector<std::string> names;
-  for (const auto& s : named_scenes()) names.push_back(s.name);
-  return names;
-}
-
-bool is_named_scene(const std::string& name) {
-  for (const auto& s : named_scenes())
-    if (name == s.name) return true;
-  return false;
-}
-
 SynthScene synthesize_scene(const std::string& name, const SynthOptions& options) {
-  const NamedScene& ns = find_named(name);
+  const SceneRecipe& recipe = named_scene(name);
   if (options.target_gaussians < kMinTarget || options.target_gaussians > kMaxTarget)
     throw Error("scene synthesis: target_gaussians must be in [" + std::to_string(kMinTarget) + ", " +
                 std::to_string(kMaxTarget) + "], got " + std::to_string(options.target_gaussians));
@@ -928,45 +838,45 @@ SynthScene synthesize_scene(const std::string& name, const SynthOptions& options
 
   SynthScene out;
   SceneSpec& spec = out.spec;
-  spec.name = ns.name;
-  spec.splat_path = std::string(ns.name) + ".ply";
+  spec.name = recipe.name;
+  spec.splat_path = recipe.name + ".ply";
   spec.bounds_W = Eigen::AlignedBox3d(Vector3d(kRoomMinX + 0.5, kRoomMinY + 0.5, 0.3),
                                       Vector3d(kRoomMaxX - 0.5, kRoomMaxY - 0.5, kRoomH - 0.3));
-  spec.start_W = ns.start;
+  spec.start_W = recipe.start_W;
   spec.start_yaw = 0.0;
-  spec.waypoints_W = ns.waypoints;
-  spec.goal_W = ns.goal;
+  spec.waypoints_W = recipe.waypoints_W;
+  spec.goal_W = recipe.goal_W;
   GateSpec gate;
-  gate.center_W = ns.gate;
+  gate.center_W = recipe.gate_W;
   gate.yaw = 0.0;
   gate.opening = kGateOpening;
   gate.frame_width = kGateBar;
   spec.gate = gate;
   spec.camera = PinholeCamera::paper_drone(64, 36);
   // Each named scene has its own layout; the option's seed varies it (seed 1, the default, is the canonical one).
-  const std::uint64_t seed = std::uint64_t(ns.seed) * 1000003ULL + std::uint64_t(options.seed);
+  const std::uint64_t seed = std::uint64_t(recipe.layout_seed) * 1000003ULL + std::uint64_t(options.seed);
   spec.seed = options.seed;
 
   // Layout (independent of the Gaussian count).
   const std::vector<Vector3d> spec_route = spec.route_W();  // start, waypoints, goal: what the clearance promises
   std::vector<Vector3d> route = spec_route;
-  route.insert(route.end(), ns.extra_route.begin(), ns.extra_route.end());
+  route.insert(route.end(), recipe.keep_clear_W.begin(), recipe.keep_clear_W.end());
   const Prop gate_prop = make_gate(gate);
   const std::vector<Eigen::AlignedBox3d> keep_out{gate_prop.aabb()};
   std::vector<Prop> props;
   Rng layout(mix64(seed));
-  if (!ns.long_course) {
+  if (!recipe.long_course) {
     place_props(layout, 12, kRoomMinX + 0.3, kRoomMaxX - 0.3, 0.6 + kExtentMargin, 0.0, route, keep_out,
                 random_distractor, &props);
   } else {
-    const double x0 = ns.gate.x() + 0.8;
+    const double x0 = recipe.gate_W.x() + 0.8;
     // Obstacles close to the route (it weaves past them), then a few farther ones.
     place_props(layout, 9, x0, kRoomMaxX - 0.5, 0.5 + kExtentMargin + 0.05, 1.3, route, keep_out, random_obstacle,
                 &props);
     place_props(layout, 4, x0, kRoomMaxX - 0.3, 0.5 + kExtentMargin + 0.05, 0.0, route, keep_out, random_obstacle,
                 &props);
     // A few distractors before the gate, away from the approach.
-    place_props(layout, 5, kRoomMinX + 0.3, ns.gate.x() - 0.5, 0.6 + kExtentMargin, 0.0, route, keep_out,
+    place_props(layout, 5, kRoomMinX + 0.3, recipe.gate_W.x() - 0.5, 0.6 + kExtentMargin, 0.0, route, keep_out,
                 random_distractor, &props);
   }
 
@@ -1042,7 +952,7 @@ std::string resolve_scene(const std::string& name_or_yaml, const std::string& ca
   };
   std::error_code ec;
   if (ends_with(".yaml") || ends_with(".yml") || fs::is_regular_file(name_or_yaml, ec)) return name_or_yaml;
-  if (!is_named_scene(name_or_yaml)) find_named(name_or_yaml);  // throws, listing the names
+  named_scene(name_or_yaml);  // throws for an unknown name, listing the names
   std::string dir = cache_dir;
   if (dir.empty()) {
     const char* env = std::getenv("GRADNAV_SCENE_DIR");

@@ -2,7 +2,8 @@
 // square gate, and distractor objects or unstructured obstacles, as a GaussianCloud plus its SceneSpec.
 // Deterministic from the seed. Writes standard PLY scenes, so they open in common splat viewers.
 //
-// Named scenes (paper Sec. IV-C; coordinates from reference §6, training frame = W):
+// Named scenes (paper Sec. IV-C; coordinates from reference §6, training frame = W), one recipe file each in
+// render/scenes/ (scene_catalog.h):
 //   gate_left, gate_mid, gate_right   gate at y ~ +1, 0, -1.2 m (x ~ 6 m), each with its own distractors
 //   gate_heldout                      gate at y = +0.5 m (x = 6 m) with a distractor layout of its own: never
 //                                     trained on by the curriculum, its in-task generalization test
@@ -21,6 +22,7 @@
 
 #include "render/gaussian_cloud.h"
 #include "render/scene.h"
+#include "render/scene_catalog.h"
 
 namespace gradnav {
 
@@ -37,9 +39,7 @@ struct SynthScene {
   GaussianCloud cloud;
 };
 
-std::vector<std::string> named_scene_names();
-bool is_named_scene(const std::string& name);
-// Throws gradnav::Error listing the valid names for an unknown one.
+// A named scene of the catalogue; throws gradnav::Error listing the valid names for an unknown one.
 SynthScene synthesize_scene(const std::string& name, const SynthOptions& options = {});
 // Writes <dir>/<name>.ply and <dir>/<name>.yaml; returns the YAML path.
 std::string write_scene(const SynthScene& scene, const std::string& dir);

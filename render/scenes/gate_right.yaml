@@ -1,0 +1,8 @@
+# Recipe of a named scene (render/scene_catalog.h; built by render/scene_synth.cpp). World frame W, metres.
+# The paper's right gate scene: the gate at y ~ -1.2 m, distractors around it.
+course: gate
+layout_seed: 13
+start: [0, 0, 1.35]
+gate: [6.1, -1.2, 1.45]
+waypoints: [[4.0, -1.3, 1.35], [6.1, -1.2, 1.45]]
+goal: [8.0, -1.0, 1.3]
