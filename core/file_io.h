@@ -1,7 +1,7 @@
-// Whole-file reading and atomic file replacement. Every file the project writes (scenes, splats, trajectories,
-// configs, tables, checkpoints, images) goes through write_file_atomic: the content is written to a temporary
-// file beside the target (same folder, so the rename stays on one filesystem) and then renamed over it, so a
-// reader, or a run killed mid-write, sees the old file or the new one, never part of one.
+// Whole-file reading and atomic file replacement. The files the project writes whole (scenes, splats,
+// trajectories, configs, tables, checkpoints, images) go through write_file_atomic: the content is written to a
+// temporary file beside the target (same folder, so the rename stays on one filesystem) and then renamed over
+// it, so a reader, or a run killed mid-write, sees the old file or the new one, never part of one.
 #pragma once
 
 #include <functional>
