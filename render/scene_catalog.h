@@ -1,6 +1,6 @@
 // The catalogue of named scenes: what differs from one named scene to the next (route, gate, course kind, layout
 // seed) is data, one YAML file per scene in render/scenes/ (index.yaml lists them in order); how a scene is built
-// from it is code (scene_synth.h). Numbers are written as in the paper's tables, and yaml-cpp parses decimal
+// from it is code (scene_synth.h). Numbers are plain decimals (from reference §6), and yaml-cpp parses decimal
 // text correctly rounded, so a value in a file is the same double as the same literal in C++.
 //
 // The folder is this checkout's render/scenes (compiled in), or $GRADNAV_SCENE_CATALOG when set (for a binary
