@@ -28,12 +28,12 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
 #include "learn/shac.h"
-#include "render/error.h"
 
 namespace gradnav::cli {
 

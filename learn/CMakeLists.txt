@@ -10,7 +10,7 @@ file(GLOB GRADNAV_LEARN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.
 # the ONNX target's definitions (ONNX_NAMESPACE, ONNX_ML) reach the other side.
 list(REMOVE_ITEM GRADNAV_LEARN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/onnx_io.cpp)
 add_library(gradnav_onnx_io STATIC onnx_io.cpp)
-target_link_libraries(gradnav_onnx_io PRIVATE onnx_proto)
+target_link_libraries(gradnav_onnx_io PRIVATE gradnav_core onnx_proto)
 add_library(gradnav_learn STATIC ${GRADNAV_LEARN_SOURCES})
-target_link_libraries(gradnav_learn PUBLIC gradnav_sim torch gradnav_onnx_io PkgConfig::LIBZIP)
+target_link_libraries(gradnav_learn PUBLIC gradnav_core gradnav_sim torch gradnav_onnx_io PkgConfig::LIBZIP)
 target_precompile_headers(gradnav_learn PRIVATE <torch/torch.h>)

@@ -3,7 +3,7 @@
 #include <limits>
 
 #include "learn/checkpoint_io.h"
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

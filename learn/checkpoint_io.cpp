@@ -9,7 +9,8 @@
 #include <c10/core/CPUAllocator.h>
 
 #include "learn/archive_check.h"
-#include "render/error.h"
+#include "core/error.h"
+#include "core/file_io.h"
 
 namespace gradnav::learn::checkpoint {
 
@@ -129,13 +130,13 @@ void Writer::save(const std::string& path) {
   namespace fs = std::filesystem;
   const fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
-  const std::string tmp = path + ".tmp";
-  try {
-    ar_.save_to(tmp);
-  } catch (const std::exception& e) {
-    throw Error(path + ": cannot write checkpoint (" + e.what() + ")");
-  }
-  fs::rename(tmp, path);
+  write_file_atomic(path, [&](const std::string& tmp) {
+    try {
+      ar_.save_to(tmp);
+    } catch (const std::exception& e) {
+      throw Error(path + ": cannot write checkpoint (" + e.what() + ")");
+    }
+  });
 }
 
 // ------------------------------------------------------------------------------------------------ Reader

@@ -25,7 +25,7 @@ class Writer {
   void optimizer(const std::string& key, const torch::optim::Optimizer& opt);
   void tensor(const std::string& key, const torch::Tensor& t);
   void text(const std::string& key, const std::string& s);
-  // Atomic: a temp file renamed over `path`; parent folders are created.
+  // Atomic (core/file_io.h write_file_atomic); parent folders are created.
   void save(const std::string& path);
 
  private:

@@ -10,7 +10,7 @@
 
 #include "learn/envs.h"
 #include "learn/trainer.h"
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

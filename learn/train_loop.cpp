@@ -13,13 +13,22 @@
 
 #include "learn/envs.h"
 #include "learn/evaluate.h"
-#include "learn/files.h"
+#include "core/file_io.h"
 #include "learn/shac.h"
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 
 namespace fs = std::filesystem;
+
+std::string fmt_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--";
+  char b[32];
+  const int t = int(s + 0.5);
+  if (t >= 3600) std::snprintf(b, sizeof b, "%dh%02dm", t / 3600, (t / 60) % 60);
+  else std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
+  return b;
+}
 
 // New columns go at the end, so readers by column index (reward_curve, scripts/*.sh) keep working. diverged:
 // envs reset this epoch because their state diverged (NaN/Inf or over max_speed); nonfinite_rewards: NaN/Inf

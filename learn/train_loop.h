@@ -13,6 +13,9 @@
 
 namespace gradnav::learn {
 
+// "3m07s", "1h02m"; "--" when unknown (progress lines).
+std::string fmt_duration(double seconds);
+
 extern const char* const kMetricsCsvHeader;
 // One metrics.csv row (no newline), the columns of kMetricsCsvHeader.
 std::string metrics_csv_row(const EpochStats& s);

@@ -7,7 +7,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 
 #include "learn/checkpoint_io.h"
-#include "render/error.h"
+#include "core/error.h"
 
 namespace gradnav::learn {
 

@@ -1,6 +1,6 @@
 file(GLOB GRADNAV_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(gradnav_render STATIC ${GRADNAV_RENDER_SOURCES})
-target_link_libraries(gradnav_render PUBLIC Eigen3::Eigen yaml-cpp OpenMP::OpenMP_CXX ${OpenCV_LIBS})
+target_link_libraries(gradnav_render PUBLIC gradnav_core Eigen3::Eigen yaml-cpp OpenMP::OpenMP_CXX ${OpenCV_LIBS})
 target_include_directories(gradnav_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 # The compositing kernel is written for 16-lane vectors: let the compiler use 512-bit registers when it may.
 if(GRADNAV_NATIVE)
@@ -8,3 +8,7 @@ if(GRADNAV_NATIVE)
 endif()
 # 64-byte vector values cross no ABI boundary here (all inline); silence GCC's note about their ABI.
 target_compile_options(gradnav_render PRIVATE -Wno-psabi)
+# The named-scene catalogue (render/scenes/*.yaml) is read from this checkout at run time; $GRADNAV_SCENE_CATALOG
+# overrides the folder for a binary run elsewhere (render/scene_catalog.h).
+set_source_files_properties(scene_catalog.cpp PROPERTIES
+  COMPILE_DEFINITIONS GRADNAV_SCENE_CATALOG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")

@@ -5,8 +5,8 @@
 #include <type_traits>
 #include <vector>
 
-#include "render/conventions.h"
-#include "render/error.h"
+#include "core/conventions.h"
+#include "core/error.h"
 #include "sim/reward_terms.h"
 
 namespace gradnav::sim {

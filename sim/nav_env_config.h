@@ -55,9 +55,9 @@
 #include <cstdint>
 #include <string>
 
+#include "core/yaml_reader.h"
 #include "planning/obstacle_model.h"
 #include "planning/planner.h"
-#include "render/yaml_util.h"
 #include "sim/quad_config.h"
 
 namespace gradnav::sim {

@@ -8,9 +8,9 @@
 
 #include <torch/torch.h>
 
-#include "learn/files.h"
+#include "core/file_io.h"
 #include "learn/train_loop.h"
-#include "render/error.h"
+#include "core/error.h"
 #include "tests/learn/trainer_test_util.h"
 
 using namespace gradnav;

@@ -15,7 +15,7 @@
 #include "learn/hover_env.h"
 #include "learn/ppo.h"
 #include "learn/shac.h"
-#include "render/error.h"
+#include "core/error.h"
 #include "tests/learn/trainer_test_util.h"
 
 using namespace gradnav;
