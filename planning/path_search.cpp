@@ -24,22 +24,6 @@ namespace gradnav::planning {
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 
-PlannerKind parse_planner_kind(const std::string& name) {
-  if (name == "rrtstar") return PlannerKind::kRRTstar;
-  if (name == "informed") return PlannerKind::kInformedRRTstar;
-  if (name == "bitstar") return PlannerKind::kBITstar;
-  throw Error("unknown planner '" + name + "'; valid: rrtstar, informed, bitstar");
-}
-
-std::string planner_kind_name(PlannerKind kind) {
-  switch (kind) {
-    case PlannerKind::kRRTstar: return "rrtstar";
-    case PlannerKind::kInformedRRTstar: return "informed";
-    case PlannerKind::kBITstar: return "bitstar";
-  }
-  return "?";
-}
-
 unsigned default_iterations(PlannerKind kind) { return kind == PlannerKind::kBITstar ? 20000u : 1500u; }
 
 double polyline_length(const std::vector<Eigen::Vector3d>& path_W) {

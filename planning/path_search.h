@@ -21,13 +21,10 @@
 #include <Eigen/Geometry>
 
 #include "planning/distance_field.h"
+#include "planning/planner_kind.h"
 
 namespace gradnav::planning {
 
-enum class PlannerKind { kRRTstar, kInformedRRTstar, kBITstar };
-// "rrtstar" | "informed" | "bitstar"; throws gradnav::Error listing the valid names otherwise.
-PlannerKind parse_planner_kind(const std::string& name);
-std::string planner_kind_name(PlannerKind kind);
 // Iterations per leg when PathSearchOptions::iterations_per_leg is 0. A BIT* iteration (one queue step) is
 // far cheaper than an RRT* iteration (one sample with rewiring): 20000 vs 1500 cost about the same time.
 unsigned default_iterations(PlannerKind kind);

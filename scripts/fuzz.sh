@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/, clang, ASan+UBSan) in build-fuzz and runs each for a bounded time.
 #   scripts/fuzz.sh [seconds per target, default 15] [target ...]
-#     targets: ply splat scene_yaml trajectory_csv env_config onnx (readers only) train_config checkpoint (LibTorch)
+#     targets: ply splat scene_yaml trajectory_csv onnx (readers only) env_config train_config checkpoint (LibTorch)
 # Seeds: tests/fuzz/corpus/<target>/ (read only), except checkpoint's: a tiny valid checkpoint and one input per
 # archive record, written by the target itself into build-fuzz/seeds/checkpoint before each run (they must match
 # this build's checkpoint layout; fuzz/fuzz_checkpoint.cpp). Inputs that reach new code go to build-fuzz/corpus/<target>/,
