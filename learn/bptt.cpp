@@ -9,8 +9,6 @@ EpochStats BpttTrainer::train_epoch() {
   const int T = cfg_.horizon;
   const int64_t N = env_->num_envs();
   const Agent& ag = *agent_;
-  Actor actor = ag.actor;
-  RunningMeanStd rms_actor = ag.obs_rms;
 
   torch::Tensor loss = torch::zeros({});
   torch::Tensor R = torch::zeros({N}), gk = torch::ones({N});
@@ -18,16 +16,9 @@ EpochStats BpttTrainer::train_epoch() {
   double reward_sum = 0.0;
   FaultCounter faults;
   for (int i = 0; i < T; ++i) {
-    const torch::Tensor z = ag.sample_latent(hist_, gen_);
-    const torch::Tensor xa = torch::cat({cur_.obs.to(torch::kFloat), z, e_cur_}, 1);
-    const torch::Tensor a = actor->act(normalize_input(ep, xa), true, gen_);
-    const torch::Tensor a_f = ag.filter(a, fresh_, lpf_prev_);
-    sim::StepResult res = env_step(a_f);
-    const torch::Tensor r = res.reward.to(torch::kFloat);
-    faults.add(res, r);
-    const torch::Tensor done = res.terminated.logical_or(res.truncated);
-    const bool any_done = !res.finished.empty() || done.any().item<bool>();
-    rms_actor->update(xa);
+    const ActorStep s = actor_step(ep, &faults);
+    const sim::StepResult& res = s.res;
+    const torch::Tensor &r = s.r, &done = s.done;
 
     torch::Tensor e_next;
     sim::ScopedTimer enc(&ep.encoder_s);
@@ -44,7 +35,7 @@ EpochStats BpttTrainer::train_epoch() {
     keep_cenet_pairs(res, done, &vae_h, &vae_t);
     // The history continues with the next step's features (the pre-reset image's features only matter for the
     // critic's bootstrap in SHAC, which BPTT does not have).
-    next_step(Agent::push(hist_, f_next), f_next, e_next, res, done, any_done, a_f);
+    next_step(Agent::push(hist_, f_next), f_next, e_next, res, done, s.any_done, s.a_f);
   }
 
   EpochStats st;

@@ -33,14 +33,7 @@ PpoConfig PpoConfig::from_yaml(const yaml::Reader& root) {
 PpoConfig PpoConfig::load(const std::string& path) { return from_yaml(yaml::reader(path)); }
 
 PpoConfig PpoConfig::parse(const std::string& text, const std::string& file) {
-  YAML::Node node;
-  try {
-    node = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw Error(file + ": " + e.what());
-  }
-  if (node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
-  return from_yaml(yaml::Reader{node, file, ""});
+  return from_yaml(TrainConfig::reader_of_text(text, file));
 }
 
 PpoTrainer::PpoTrainer(const PpoConfig& config, TrainEnv& env) : TrainerBase(config.train, env), ppo_(config) {

@@ -42,8 +42,6 @@ EpochStats ShacTrainer::train_epoch() {
   const Agent& ag = *agent_;
   const torch::Tensor mc = rms_critic_->mean.clone(), vc = rms_critic_->var.clone();
   auto norm_c = [&](const torch::Tensor& x) { return cfg_.obs_rms ? RunningMeanStdImpl::normalize_with(x, mc, vc) : x; };
-  Actor actor = ag.actor;
-  RunningMeanStd rms_actor = ag.obs_rms;
 
   torch::Tensor loss = torch::zeros({});
   torch::Tensor R = torch::zeros({N});
@@ -53,18 +51,14 @@ EpochStats ShacTrainer::train_epoch() {
   FaultCounter faults;
 
   for (int i = 0; i < T; ++i) {
-    const torch::Tensor z = ag.sample_latent(hist_, gen_);
-    const torch::Tensor xa = torch::cat({cur_.obs.to(torch::kFloat), z, e_cur_}, 1);
-    const torch::Tensor xc = torch::cat({cur_.privileged.to(torch::kFloat).nan_to_num(0.0, 1e3, -1e3), z}, 1);
+    // s_t of the state the step started from (cur_ advances in next_step).
+    const torch::Tensor priv_t = cur_.privileged.to(torch::kFloat).nan_to_num(0.0, 1e3, -1e3);
+    const ActorStep s = actor_step(ep, &faults);
+    const sim::StepResult& res = s.res;
+    const torch::Tensor &r = s.r, &done = s.done, &a_f = s.a_f;
+    const bool any_done = s.any_done;
+    const torch::Tensor xc = torch::cat({priv_t, s.z}, 1);
     xc_buf.push_back(norm_c(xc).detach());
-    const torch::Tensor a = actor->act(normalize_input(ep, xa), true, gen_);
-    const torch::Tensor a_f = ag.filter(a, fresh_, lpf_prev_);
-    sim::StepResult res = env_step(a_f);
-    const torch::Tensor r = res.reward.to(torch::kFloat);
-    faults.add(res, r);
-    const torch::Tensor done = res.terminated.logical_or(res.truncated);
-    const bool any_done = !res.finished.empty() || done.any().item<bool>();
-    rms_actor->update(xa);
     rms_critic_->update(xc);
 
     torch::Tensor e_next;

@@ -156,7 +156,7 @@ PolicyInputs TrainConfig::policy_inputs() const {
 
 TrainConfig TrainConfig::load(const std::string& path) { return from_yaml(yaml::reader(path)); }
 
-TrainConfig TrainConfig::parse(const std::string& text, const std::string& file) {
+yaml::Reader TrainConfig::reader_of_text(const std::string& text, const std::string& file) {
   YAML::Node node;
   try {
     node = YAML::Load(text);
@@ -164,7 +164,11 @@ TrainConfig TrainConfig::parse(const std::string& text, const std::string& file)
     throw Error(file + ": " + e.what());
   }
   if (node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
-  return from_yaml(yaml::Reader{node, file, ""});
+  return yaml::Reader{node, file, ""};
+}
+
+TrainConfig TrainConfig::parse(const std::string& text, const std::string& file) {
+  return from_yaml(reader_of_text(text, file));
 }
 
 }  // namespace gradnav::learn

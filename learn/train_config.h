@@ -111,6 +111,9 @@ struct TrainConfig {
   PolicyInputs policy_inputs() const;
 
   static TrainConfig from_yaml(const yaml::Reader& root);
+  // YAML text as a Reader (an empty text is an empty map); a syntax error names `file`. Configs stored in
+  // checkpoints and given inline are read with it.
+  static yaml::Reader reader_of_text(const std::string& text, const std::string& file);
   static TrainConfig load(const std::string& path);
   // From YAML text (a config stored in a checkpoint); `file` names it in errors and anchors relative paths.
   static TrainConfig parse(const std::string& text, const std::string& file);

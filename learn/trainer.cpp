@@ -224,6 +224,23 @@ sim::StepResult TrainerBase::env_step(const torch::Tensor& a_f) {
   return res;
 }
 
+TrainerBase::ActorStep TrainerBase::actor_step(const Epoch& ep, FaultCounter* faults) {
+  ActorStep s;
+  s.z = agent_->sample_latent(hist_, gen_);
+  s.xa = torch::cat({cur_.obs.to(torch::kFloat), s.z, e_cur_}, 1);
+  Actor actor = agent_->actor;
+  const torch::Tensor a = actor->act(normalize_input(ep, s.xa), true, gen_);
+  s.a_f = agent_->filter(a, fresh_, lpf_prev_);
+  s.res = env_step(s.a_f);
+  s.r = s.res.reward.to(torch::kFloat);
+  faults->add(s.res, s.r);
+  s.done = s.res.terminated.logical_or(s.res.truncated);
+  s.any_done = !s.res.finished.empty() || s.done.any().item<bool>();
+  RunningMeanStd rms = agent_->obs_rms;
+  rms->update(s.xa);
+  return s;
+}
+
 torch::Tensor TrainerBase::final_embedding(const sim::StepResult& res, const torch::Tensor& done, bool any_done,
                                            const torch::Tensor& e_next) const {
   VisualEncoder visual = agent_->visual;

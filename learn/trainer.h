@@ -180,6 +180,15 @@ class TrainerBase : public Trainer {
   double lr_now(double lr0) const;  // the schedule's rate for this epoch
   // env.step(a_f) with the policy's view of the observations.
   sim::StepResult env_step(const torch::Tensor& a_f);
+  // One step of the stochastic actor from the carried state: z ~ CENet(H_t), a = tanh(mu + sigma eps) on the
+  // normalized [o, z, e], filtered, env.step; the actor-input statistics updated, the faults counted.
+  struct ActorStep {
+    torch::Tensor z, xa, a_f;  // latent, actor input (raw), the filtered action sent to the env
+    sim::StepResult res;       // in the policy's view
+    torch::Tensor r, done;     // reward [N] float, terminated or truncated [N] bool
+    bool any_done = false;
+  };
+  ActorStep actor_step(const Epoch& ep, FaultCounter* faults);
   // e of the pre-reset observation res.final: e_next except for the envs that ended (done).
   torch::Tensor final_embedding(const sim::StepResult& res, const torch::Tensor& done, bool any_done,
                                 const torch::Tensor& e_next) const;
