@@ -37,48 +37,32 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Variant {
-  const char* key;
-  const char* label;
-  const char* overrides;
+struct Variant : ConfigVariant {
   // The paper's numbers (long_traj_mid, long_traj_right): training reward, eval reward, eval std, successes of 10.
   double paper[2][4];
 };
 
 const Variant kVariants[] = {
-    {"no_visual", "w/o visual obs.", "{visual: {backbone: none}, env: {render: {rgb: false}}}",
+    {{"no_visual", "w/o visual obs.", "{visual: {backbone: none}, env: {render: {rgb: false}}}"},
      {{3720.1, 3761.4, 60.1, 0}, {4162.4, 4148.3, 76.3, 0}}},
-    {"depth", "w/o RGB; w/ depth", "{visual: {input: depth}, env: {render: {rgb: false}}}",
+    {{"depth", "w/o RGB; w/ depth", "{visual: {input: depth}, env: {render: {rgb: false}}}"},
      {{3828.6, 3805.7, 45.9, 0}, {4168.2, 4161.7, 27.5, 0}}},
-    {"no_velocity", "w/o velocity", "{observation: {velocity: false}}",
+    {{"no_velocity", "w/o velocity", "{observation: {velocity: false}}"},
      {{3579.6, 3430.1, 116.8, 0}, {4030.1, 4012.0, 113.4, 0}}},
-    {"no_cenet", "w/o CENet", "{cenet: {enabled: false}}", {{4014.0, 4124.3, 140.9, 4}, {4641.7, 4583.9, 238.1, 5}}},
-    {"proposed", "Proposed", "{}", {{4622.1, 4893.6, 24.8, 8}, {4928.5, 4718.3, 12.6, 7}}},
+    {{"no_cenet", "w/o CENet", "{cenet: {enabled: false}}"}, {{4014.0, 4124.3, 140.9, 4}, {4641.7, 4583.9, 238.1, 5}}},
+    {{"proposed", "Proposed", "{}"}, {{4622.1, 4893.6, 24.8, 8}, {4928.5, 4718.3, 12.6, 7}}},
 };
+const char* const kVariantKeys = "no_visual,depth,no_velocity,no_cenet,proposed";  // as --only lists them
+const ExperimentInfo kInfo = {
+    "ablation", "The paper's ablation table: 5 variants x 2 scenes, training reward, eval reward, success k/10",
+    "tiny (CI smoke test, ~1 min) | small (default.yaml, 50 epochs each, 64 min measured at load ~5) | paper "
+    "(paper.yaml, 600 epochs each)"};
 
 struct Cell {
   double train_reward = 0, eval_mean = 0, eval_sd = 0, train_s = 0, eval_s = 0;
   int k = 0, n = 0, epochs = 0;
   std::string checkpoint;
 };
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s + ",") {
-    if (c == ',') {
-      if (!cur.empty()) out.push_back(cur);
-      cur.clear();
-    } else if (c != ' ') {
-      cur += c;
-    }
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -90,27 +74,17 @@ void register_ablation(CLI::App& parent) {
     int epochs = 0;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* cmd = parent.add_subcommand(
-      "ablation", "The paper's ablation table: 5 variants x 2 scenes, training reward, eval reward, success k/10");
-  add_experiment_options(cmd, a->common,
-                         "tiny (CI smoke test, ~1 min) | small (default.yaml, 50 epochs each, 64 min measured at load ~5) | paper "
-                         "(paper.yaml, 600 epochs each)");
+  CLI::App* cmd = add_experiment(parent, a->common, kInfo);
   cmd->add_option("--scenes", a->scenes, "Comma-separated scenes (default long_traj_mid,long_traj_right)");
-  cmd->add_option("--only", a->only, "Comma-separated subset of no_visual,depth,no_velocity,no_cenet,proposed");
+  add_only_option(cmd, a->only, kVariantKeys);
   cmd->add_option("--epochs", a->epochs, "Epochs per training (overrides the budget's)");
   cmd->callback([a] {
-    const auto t_start = std::chrono::steady_clock::now();
     const ExperimentArgs& ea = a->common;
     const std::string base = base_config_path(ea);
-    const std::string out = output_dir(ea, "ablation");
+    const std::string out = output_dir(ea);
     const std::vector<std::string> scenes = split_list(a->scenes);
     if (scenes.empty()) throw Error("--scenes: no scene given");
-    std::vector<const Variant*> variants;
-    for (const Variant& v : kVariants)
-      if (a->only.empty() || ("," + a->only + ",").find(std::string(",") + v.key + ",") != std::string::npos)
-        variants.push_back(&v);
-    if (variants.empty()) throw Error("--only '" + a->only + "': expected a subset of no_visual,depth,no_velocity,"
-                                      "no_cenet,proposed");
+    const std::vector<const Variant*> variants = select_only(a->only, kVariants, kVariantKeys);
     std::vector<std::string> budget;
     if (ea.budget == "tiny") budget.push_back(kTinyOverrides);
     if (ea.budget == "small") budget.push_back("{max_epochs: 50}");
@@ -141,7 +115,7 @@ void register_ablation(CLI::App& parent) {
         const Variant& v = *variants[vi];
         const RunConfig& rc = cfgs[s][vi];
         const std::string what = std::string(v.label) + " on " + scenes[s];
-        print_overall(done, total, "next: " + what, seconds_since(t_start));
+        print_overall(done, total, "next: " + what, ea.elapsed_s());
         const std::string run = out + "/runs/" + scenes[s] + "/" + v.key;
         TrainOptions topt;
         topt.quiet = ea.quiet;
@@ -152,7 +126,7 @@ void register_ablation(CLI::App& parent) {
         c.train_s = ts.seconds;
         c.epochs = ts.epochs_run;
         c.checkpoint = ts.best_checkpoint.empty() ? ts.final_checkpoint : ts.best_checkpoint;
-        const auto t_eval = std::chrono::steady_clock::now();
+        const double t_eval = steady_seconds();
         EvalOptions eo;
         LoadedPolicy lp = load_policy(c.checkpoint, "", eo);
         const EvalResult r = evaluate(*lp.agent, lp.nav(), eo);
@@ -161,7 +135,7 @@ void register_ablation(CLI::App& parent) {
         c.eval_sd = r.reward_std;
         c.k = r.k;
         c.n = r.n;
-        c.eval_s = seconds_since(t_eval);
+        c.eval_s = steady_seconds() - t_eval;
         views.push_back(top_view_image(lp.nav(), r.traces, what + ": " + eval_summary_line(r)));
         curves.emplace_back(v.label, ts.metrics_csv);
         std::printf("  %s: training reward %s, evaluation %s (%s of training, %s of evaluation)\n", what.c_str(),
@@ -172,7 +146,7 @@ void register_ablation(CLI::App& parent) {
       write_stacked(out + "/top_views_" + scenes[s] + ".png", views, 0.5);
       reward_curves(out + "/reward_curves_" + scenes[s] + ".png", "Ablation on " + scenes[s], curves);
     }
-    print_overall(done, total, "done", seconds_since(t_start));
+    print_overall(done, total, "done", ea.elapsed_s());
 
     // ---- tables
     Table t, csv;
@@ -219,20 +193,16 @@ void register_ablation(CLI::App& parent) {
                   "`gradnav experiment ablation --budget %s`. Total time %s.\n\n",
                   ea.budget.c_str(), base.c_str(), c0.max_epochs, c0.env.num_envs, c0.horizon,
                   c0.env.num_envs * c0.horizon, c0.env.episode_length, c0.eval_num_envs,
-                  (unsigned long long)c0.eval_seed, ea.budget.c_str(), fmt_duration(seconds_since(t_start)).c_str());
+                  (unsigned long long)c0.eval_seed, ea.budget.c_str(), fmt_duration(ea.elapsed_s()).c_str());
     md += b;
     md += "Training reward: the highest 100-episode mean training return; evaluation: deterministic policy, one "
           "episode per drone, success = no early termination, every waypoint within 0.3 m in order, clearance >= "
           "0.2 m (paper Sec. IV-B).\n\n";
-    md += t.markdown();
-    md += "\nThe paper's table (600 epochs x 128 envs each) for comparison:\n\n" + paper.markdown();
-    md += "\nPer run: `runs/<scene>/<variant>/` (metrics.csv, checkpoints, eval/eval.md with each drone's closest "
-          "approach to every waypoint); configs in `configs/`; figures `top_views_<scene>.png`, "
-          "`reward_curves_<scene>.png`.\n";
-    write_text_atomic(out + "/table.md", md);
-    write_text_atomic(out + "/table.csv", csv.csv());
-    std::printf("\n%s\nwrote %s/{table.md,table.csv,top_views_*.png,reward_curves_*.png,configs/,runs/}\n",
-                t.markdown().c_str(), out.c_str());
+    md = paper_comparison(md, t, "The paper's table (600 epochs x 128 envs each) for comparison", paper,
+                          "Per run: `runs/<scene>/<variant>/` (metrics.csv, checkpoints, eval/eval.md with each "
+                          "drone's closest approach to every waypoint); configs in `configs/`; figures "
+                          "`top_views_<scene>.png`, `reward_curves_<scene>.png`.\n");
+    write_results(out, md, csv, t.markdown(), "top_views_*.png,reward_curves_*.png,configs/,runs/");
   });
 }
 

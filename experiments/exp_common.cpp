@@ -1,6 +1,7 @@
 #include "experiments/exp_common.h"
 
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -75,6 +76,20 @@ void add_experiment_options(CLI::App* cmd, ExperimentArgs& a, const std::string&
   cmd->add_flag("-q,--quiet", a.quiet, "No per-epoch progress lines");
 }
 
+double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double ExperimentArgs::elapsed_s() const { return steady_seconds() - started_s; }
+
+CLI::App* add_experiment(CLI::App& parent, ExperimentArgs& a, const ExperimentInfo& info) {
+  CLI::App* cmd = parent.add_subcommand(info.name, info.description);
+  add_experiment_options(cmd, a, info.budget_help);
+  a.name = info.name;
+  cmd->parse_complete_callback([&a] { a.started_s = steady_seconds(); });
+  return cmd;
+}
+
 std::string base_config_path(const ExperimentArgs& a) {
   const std::string p = !a.config.empty() ? a.config
                         : a.budget == "paper" ? "experiments/configs/paper.yaml"
@@ -86,6 +101,34 @@ std::string base_config_path(const ExperimentArgs& a) {
 
 std::string output_dir(const ExperimentArgs& a, const std::string& name) {
   return a.out.empty() ? "results/" + name + "/" + a.budget : a.out;
+}
+
+std::string output_dir(const ExperimentArgs& a) { return output_dir(a, a.name); }
+
+void add_only_option(CLI::App* cmd, std::string& only, const std::string& keys) {
+  cmd->add_option("--only", only, "Comma-separated subset of " + keys);
+}
+
+bool in_list(const std::string& list, const std::string& key) {
+  return ("," + list + ",").find("," + key + ",") != std::string::npos;
+}
+
+void fail_only(const std::string& only, const std::string& keys) {
+  throw Error("--only '" + only + "': expected a subset of " + keys);
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s + ",") {
+    if (c == ',') {
+      if (!cur.empty()) out.push_back(cur);
+      cur.clear();
+    } else if (c != ' ') {
+      cur += c;
+    }
+  }
+  return out;
 }
 
 std::string Table::markdown() const {
@@ -141,6 +184,26 @@ CheckpointArg parse_checkpoint_arg(const std::string& arg) {
   return c;
 }
 
+std::vector<CheckpointArg> parse_checkpoint_args(const std::vector<std::string>& args) {
+  std::vector<CheckpointArg> out;
+  for (const std::string& s : args) out.push_back(parse_checkpoint_arg(s));
+  return out;
+}
+
+void add_policy_study(CLI::App& parent, const PolicyStudy& st, PolicyRun run) {
+  auto a = std::make_shared<PolicyArgs>();
+  a->scene = st.scene;
+  CLI::App* cmd = add_experiment(parent, a->common, st.info);
+  cmd->add_option("--checkpoint", a->checkpoints, st.checkpoint_help);
+  cmd->add_option(st.scene_flag, a->scene, st.scene_help);
+  cmd->add_option("--drones", a->drones, st.drones_help);
+  cmd->callback([a, run] {
+    const std::string out = output_dir(a->common);
+    fs::create_directories(out);
+    run(*a, out, parse_checkpoint_args(a->checkpoints));
+  });
+}
+
 std::string train_default_policy(const ExperimentArgs& a, const std::string& scene, int small_epochs,
                                  const std::string& run, const std::string& what) {
   std::vector<std::string> ov;
@@ -164,6 +227,18 @@ void print_overall(int done, int total, const std::string& what, double elapsed)
               std::string(width - filled, ' ').c_str(), done, total, what.c_str(), fmt_duration(elapsed).c_str(),
               fmt_duration(eta).c_str());
   std::fflush(stdout);
+}
+
+std::string paper_comparison(const std::string& intro, const Table& results, const std::string& paper_heading,
+                             const Table& paper, const std::string& notes) {
+  return intro + results.markdown() + "\n" + paper_heading + ":\n\n" + paper.markdown() + "\n" + notes;
+}
+
+void write_results(const std::string& out, const std::string& md, const Table& csv, const std::string& shown,
+                   const std::string& others) {
+  write_text_atomic(out + "/table.md", md);
+  write_text_atomic(out + "/table.csv", csv.csv());
+  std::printf("\n%s\nwrote %s/{table.md,table.csv,%s}\n", shown.c_str(), out.c_str(), others.c_str());
 }
 
 }  // namespace gradnav::cli

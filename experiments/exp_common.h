@@ -31,10 +31,46 @@ struct ExperimentArgs {
   std::string config;
   std::string out;
   bool quiet = false;  // no per-epoch progress lines
+  std::string name;        // the program's name (add_experiment)
+  double started_s = 0;    // steady-clock seconds when its command line was parsed (add_experiment)
+  double elapsed_s() const;  // since started_s: the program's total time
 };
 void add_experiment_options(CLI::App* cmd, ExperimentArgs& args, const std::string& budget_help);
+// A program's name (`gradnav experiment <name>`), its one-line description and the help of its --budget.
+struct ExperimentInfo {
+  std::string name, description, budget_help;
+};
+// `parent <name>` with the options above; sets args.name and starts its clock when the command line is parsed.
+CLI::App* add_experiment(CLI::App& parent, ExperimentArgs& args, const ExperimentInfo& info);
 std::string base_config_path(const ExperimentArgs& args);  // throws gradnav::Error when the file is missing
 std::string output_dir(const ExperimentArgs& args, const std::string& name);
+std::string output_dir(const ExperimentArgs& args);  // of args.name
+
+// A row of a program's table of runs: the key --only names, its label in tables and figures, and the config
+// overrides (a YAML mapping) that make the run.
+struct ConfigVariant {
+  const char* key;
+  const char* label;
+  const char* overrides;
+};
+
+// `--only`: "Comma-separated subset of <keys>" (keys as the help lists them).
+void add_only_option(CLI::App* cmd, std::string& only, const std::string& keys);
+bool in_list(const std::string& list, const std::string& key);  // `list` (comma-separated) names `key`
+[[noreturn]] void fail_only(const std::string& only, const std::string& keys);  // "--only '..': expected .."
+// The rows of `table` that `only` names ("" = all), in table order; fail_only when it names none.
+template <class Row, std::size_t N>
+std::vector<const Row*> select_only(const std::string& only, const Row (&table)[N], const std::string& keys) {
+  std::vector<const Row*> rows;
+  for (const Row& r : table)
+    if (only.empty() || in_list(only, r.key)) rows.push_back(&r);
+  if (rows.empty()) fail_only(only, keys);
+  return rows;
+}
+
+// "a, b,,c" -> {a, b, c}: comma-separated names, spaces dropped, empty items skipped.
+std::vector<std::string> split_list(const std::string& s);
+
 
 // The overrides that make a budget `tiny` (seconds: the CI smoke test): 2 epochs of horizon 8 with 4 envs,
 // 40-step episodes, 2 evaluation drones, networks of the default size.
@@ -57,6 +93,7 @@ struct CheckpointArg {
   std::string path, scene;
 };
 CheckpointArg parse_checkpoint_arg(const std::string& arg);
+std::vector<CheckpointArg> parse_checkpoint_args(const std::vector<std::string>& args);  // each, in order
 
 // Trains the policy latent-pca / trajectories use when no --checkpoint is given: the base config on `scene`,
 // `small_epochs` epochs for the small budget (tiny: kTinyOverrides; paper: the base's max_epochs) into `run_dir`.
@@ -64,7 +101,36 @@ CheckpointArg parse_checkpoint_arg(const std::string& arg);
 std::string train_default_policy(const ExperimentArgs& args, const std::string& scene, int small_epochs,
                                  const std::string& run_dir, const std::string& what);
 
+double steady_seconds();  // a steady clock in seconds: differences of two readings are durations
+
+// The results page of a program that compares with the paper: `intro`, `results`, "\n<paper_heading>:\n\n" and
+// the paper's table, then "\n<notes>".
+std::string paper_comparison(const std::string& intro, const Table& results, const std::string& paper_heading,
+                             const Table& paper, const std::string& notes);
+
+// A program that studies trained policies (latent-pca, trajectories): its name and texts, and the option
+// `scene_flag` ("--scene" or "--scenes", default `scene`) saying where to train when no --checkpoint is given.
+struct PolicyStudy {
+  ExperimentInfo info;
+  std::string checkpoint_help, scene_flag, scene, scene_help, drones_help;
+};
+struct PolicyArgs {
+  ExperimentArgs common;
+  std::vector<std::string> checkpoints;  // --checkpoint PATH[@SCENE], repeatable
+  std::string scene;                     // the scene option's value
+  int drones = 0;                        // --drones; 0 = the program's default
+};
+// `parent <name>` with the experiment options, then --checkpoint, the scene option and --drones; its callback
+// creates the results folder and calls `run` with it and the --checkpoint arguments parsed.
+using PolicyRun = std::function<void(const PolicyArgs&, const std::string& out, std::vector<CheckpointArg> cks)>;
+void add_policy_study(CLI::App& parent, const PolicyStudy& study, PolicyRun run);
+
 // Prints "[=====>    ] <done>/<total> <what> | elapsed | ETA" on its own line (overall progress of a program).
 void print_overall(int done, int total, const std::string& what, double elapsed_s);
+
+// Writes the program's results, <out>/table.md (`md`) and table.csv (`csv`), then prints `shown` and
+// "wrote <out>/{table.md,table.csv,<others>}".
+void write_results(const std::string& out, const std::string& md, const Table& csv, const std::string& shown,
+                   const std::string& others);
 
 }  // namespace gradnav::cli

@@ -41,26 +41,24 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Method {
-  const char* key;
-  const char* label;
-  const char* overrides;
+struct Method : ConfigVariant {
   int paper[3];  // the paper's simulation successes of 10: left, middle, right gate
 };
 
 const Method kMethods[] = {
-    {"depth", "w/o RGB; w/ depth", "{visual: {input: depth}, env: {render: {rgb: false}}}", {4, 7, 5}},
-    {"no_cenet", "w/o CENet", "{cenet: {enabled: false}}", {9, 10, 7}},
-    {"proposed", "Proposed", "{}", {10, 10, 9}},
+    {{"depth", "w/o RGB; w/ depth", "{visual: {input: depth}, env: {render: {rgb: false}}}"}, {4, 7, 5}},
+    {{"no_cenet", "w/o CENet", "{cenet: {enabled: false}}"}, {9, 10, 7}},
+    {{"proposed", "Proposed", "{}"}, {10, 10, 9}},
 };
+const char* const kMethodKeys = "proposed,no_cenet,depth";  // as --only lists them
+const ExperimentInfo kInfo = {
+    "curriculum", "Curriculum over gate_left/mid/right (paper Sec. III-C.5), evaluated on each gate and a held-out one",
+    "tiny (CI smoke test) | small (default.yaml, 5 rounds x 12 epochs per scene, 49 min measured at load ~5) | "
+    "paper (paper.yaml, 5 rounds x 100 epochs)"};
 
 const char* const kTrainScenes[] = {"gate_left", "gate_mid", "gate_right"};
 const char* const kEvalScenes[] = {"gate_left", "gate_mid", "gate_right", "gate_heldout"};
 const char* const kEvalLabels[] = {"Left gate", "Middle gate", "Right gate", "Held-out gate (y = +0.5 m)"};
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 }  // namespace
 
@@ -71,28 +69,19 @@ void register_curriculum(CLI::App& parent) {
     int rounds = 0, epochs = 0;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* cmd = parent.add_subcommand(
-      "curriculum", "Curriculum over gate_left/mid/right (paper Sec. III-C.5), evaluated on each gate and a held-out one");
-  add_experiment_options(cmd, a->common,
-                         "tiny (CI smoke test) | small (default.yaml, 5 rounds x 12 epochs per scene, 49 min measured at load ~5) | "
-                         "paper (paper.yaml, 5 rounds x 100 epochs)");
-  cmd->add_option("--only", a->only, "Comma-separated subset of proposed,no_cenet,depth");
+  CLI::App* cmd = add_experiment(parent, a->common, kInfo);
+  add_only_option(cmd, a->only, kMethodKeys);
   cmd->add_option("--rounds", a->rounds, "Rounds through the three scenes (overrides the budget's)");
   cmd->add_option("--epochs", a->epochs, "Epochs per scene and round (overrides the budget's)");
   cmd->callback([a] {
-    const auto t_start = std::chrono::steady_clock::now();
     const ExperimentArgs& ea = a->common;
     const std::string base = base_config_path(ea);
-    const std::string out = output_dir(ea, "curriculum");
+    const std::string out = output_dir(ea);
     const bool tiny = ea.budget == "tiny";
     const int rounds = a->rounds > 0 ? a->rounds : tiny ? 2 : 5;
     const int per = a->epochs > 0 ? a->epochs : tiny ? 1 : ea.budget == "small" ? 12 : 100;
     const int segments = rounds * 3;
-    std::vector<const Method*> methods;
-    for (const Method& m : kMethods)
-      if (a->only.empty() || ("," + a->only + ",").find(std::string(",") + m.key + ",") != std::string::npos)
-        methods.push_back(&m);
-    if (methods.empty()) throw Error("--only '" + a->only + "': expected a subset of proposed,no_cenet,depth");
+    const std::vector<const Method*> methods = select_only(a->only, kMethods, kMethodKeys);
     std::vector<std::string> budget;
     if (tiny) budget.push_back(kTinyOverrides);
     else budget.push_back("{env: {episode_length: 400}}");
@@ -139,7 +128,7 @@ void register_curriculum(CLI::App& parent) {
           const int k = r * 3 + s;
           print_overall(done, total,
                         std::string(m.label) + ": round " + std::to_string(r + 1) + ", " + kTrainScenes[s],
-                        seconds_since(t_start));
+                        ea.elapsed_s());
           trainer.set_env(*envs[std::size_t(s)], per);  // rollouts restart; lr back to its initial value
           TrainOptions topt;
           topt.quiet = ea.quiet;
@@ -156,7 +145,7 @@ void register_curriculum(CLI::App& parent) {
       trainer.save(run + "/checkpoints/final.pt");
       if (cfg.task == "nav") trainer.agent().export_policy(run + "/policy.pt");
       // The final policy on each gate scene and the held-out one.
-      const auto t_eval = std::chrono::steady_clock::now();
+      const double t_eval = steady_seconds();
       std::vector<cv::Mat> views;
       for (std::size_t e = 0; e < 4; ++e) {
         EvalOptions eo;
@@ -172,11 +161,11 @@ void register_curriculum(CLI::App& parent) {
         std::printf("  %s on %s: %s\n", m.label, kEvalScenes[e], eval_summary_line(res).c_str());
         rows[mi].evals.push_back(std::move(res));
       }
-      rows[mi].eval_s = seconds_since(t_eval);
+      rows[mi].eval_s = steady_seconds() - t_eval;
       write_stacked(out + "/top_views_" + m.key + ".png", views, 0.5);
       reward_curve(run + "/metrics.csv", out + "/reward_curve_" + m.key + ".png");
     }
-    print_overall(done, total, "done", seconds_since(t_start));
+    print_overall(done, total, "done", ea.elapsed_s());
 
     Table t, csv;
     t.header = {"Method"};
@@ -214,19 +203,16 @@ void register_curriculum(CLI::App& parent) {
                   "curriculum --budget %s`. Total time %s.\n\n",
                   ea.budget.c_str(), base.c_str(), rounds, per, segments * per, c0.env.num_envs, c0.horizon,
                   c0.env.episode_length, c0.eval_num_envs, (unsigned long long)c0.eval_seed, ea.budget.c_str(),
-                  fmt_duration(seconds_since(t_start)).c_str());
+                  fmt_duration(ea.elapsed_s()).c_str());
     std::string md = b;
     md += "`gate_heldout` (gate at y = +0.5 m, between the trained positions, with a distractor layout of its own) "
           "is never trained on: its column is the in-task generalization test.\n\n";
-    md += t.markdown();
-    md += "\nThe paper's simulation column (its curriculum: 5 rounds x 100 epochs, 128 envs):\n\n" + paper.markdown();
-    md += "\nPer method: `runs/<method>/` (metrics.csv over all segments, segments.csv, eval/<scene>/eval.md with "
-          "each drone's closest approach to every waypoint); figures `top_views_<method>.png`, "
-          "`reward_curve_<method>.png`; configs in `configs/`.\n";
-    write_text_atomic(out + "/table.md", md);
-    write_text_atomic(out + "/table.csv", csv.csv());
-    std::printf("\n%s\nwrote %s/{table.md,table.csv,top_views_*.png,reward_curve_*.png,configs/,runs/}\n",
-                t.markdown().c_str(), out.c_str());
+    md = paper_comparison(md, t, "The paper's simulation column (its curriculum: 5 rounds x 100 epochs, 128 envs)",
+                          paper,
+                          "Per method: `runs/<method>/` (metrics.csv over all segments, segments.csv, "
+                          "eval/<scene>/eval.md with each drone's closest approach to every waypoint); figures "
+                          "`top_views_<method>.png`, `reward_curve_<method>.png`; configs in `configs/`.\n");
+    write_results(out, md, csv, t.markdown(), "top_views_*.png,reward_curve_*.png,configs/,runs/");
   });
 }
 

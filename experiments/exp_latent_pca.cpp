@@ -46,6 +46,14 @@ constexpr double kPassHalfWidth = 0.5;  // m: |s| <= this is "passing"
 const char* const kStages[] = {"approaching", "passing", "leaving"};
 const cv::Scalar kStageColors[] = {{200, 90, 0}, {0, 0, 220}, {0, 150, 0}};  // BGR: blue, red, green
 
+// The program's name and option texts.
+const PolicyStudy kStudy = {
+    {"latent-pca", "PCA of the CENet latent z_t approaching, passing and leaving the gate (the paper's latent figure)",
+    "tiny (CI smoke test) | small (default.yaml, 100 epochs if no --checkpoint, ~5 min) | paper"},
+    "PATH[@SCENE] of a trained policy (repeatable); default: train one", "--scene", "long_traj_mid",
+    "Scene of a --checkpoint without @SCENE, and of the policy trained otherwise",
+    "Drones in the rollout (default 16; tiny 4)"};
+
 int stage_of(double s) { return s < -kPassHalfWidth ? 0 : s <= kPassHalfWidth ? 1 : 2; }
 
 struct Spread {
@@ -110,29 +118,11 @@ void scatter(const std::string& path, const Eigen::MatrixXd& Y, const std::vecto
 }  // namespace
 
 void register_latent_pca(CLI::App& parent) {
-  struct Args {
-    ExperimentArgs common;
-    std::vector<std::string> checkpoints;
-    std::string scene = "long_traj_mid";
-    int drones = 0;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* cmd = parent.add_subcommand(
-      "latent-pca", "PCA of the CENet latent z_t approaching, passing and leaving the gate (the paper's latent figure)");
-  add_experiment_options(cmd, a->common,
-                         "tiny (CI smoke test) | small (default.yaml, 100 epochs if no --checkpoint, ~5 min) | paper");
-  cmd->add_option("--checkpoint", a->checkpoints, "PATH[@SCENE] of a trained policy (repeatable); default: train one");
-  cmd->add_option("--scene", a->scene, "Scene of a --checkpoint without @SCENE, and of the policy trained otherwise");
-  cmd->add_option("--drones", a->drones, "Drones in the rollout (default 16; tiny 4)");
-  cmd->callback([a] {
-    const ExperimentArgs& ea = a->common;
-    const std::string out = output_dir(ea, "latent-pca");
-    fs::create_directories(out);
-    std::vector<CheckpointArg> cks;
-    for (const std::string& s : a->checkpoints) cks.push_back(parse_checkpoint_arg(s));
+  add_policy_study(parent, kStudy, [](const PolicyArgs& a, const std::string& out, std::vector<CheckpointArg> cks) {
+    const ExperimentArgs& ea = a.common;
     if (cks.empty())
-      cks.push_back({train_default_policy(ea, a->scene, 100, out + "/train", "gradnav experiment latent-pca"), ""});
-    const int drones = a->drones > 0 ? a->drones : ea.budget == "tiny" ? 4 : 16;
+      cks.push_back({train_default_policy(ea, a.scene, 100, out + "/train", "gradnav experiment latent-pca"), ""});
+    const int drones = a.drones > 0 ? a.drones : ea.budget == "tiny" ? 4 : 16;
     Table stage_table, slice_table, csv;
     stage_table.header = {"policy", "scene", "stage", "samples", "drones", "total variance of z (16-D)",
                           "RMS radius in the PCA plane"};
@@ -142,7 +132,7 @@ void register_latent_pca(CLI::App& parent) {
     std::string verdicts;
     for (std::size_t k = 0; k < cks.size(); ++k) {
       EvalOptions eo;
-      eo.scene = cks[k].scene.empty() ? a->scene : cks[k].scene;
+      eo.scene = cks[k].scene.empty() ? a.scene : cks[k].scene;
       eo.num_envs = drones;
       eo.latent = true;
       LoadedPolicy lp = load_policy(cks[k].path, "", eo);
@@ -211,8 +201,10 @@ void register_latent_pca(CLI::App& parent) {
         const Spread sp = spread(Z, Y2, rows, drone_of);
         if (std::isfinite(sp.total_var)) {
           ++slices;
-          if (b == 0) gate_var = sp.total_var;
-          else slice_vars.push_back(sp.total_var);
+          if (b == 0)
+            gate_var = sp.total_var;
+          else
+            slice_vars.push_back(sp.total_var);
         }
         char name[48];
         std::snprintf(name, sizeof name, "[%+.1f, %+.1f)%s", b - 0.5, b + 0.5, b == 0 ? " gate" : "");
@@ -288,10 +280,7 @@ void register_latent_pca(CLI::App& parent) {
     md += "\nSpread in 1 m slices of s (the passing stage is the slice at the gate; the other stages are several "
           "metres long, so compare slices of equal length):\n\n" + slice_table.markdown();
     md += "\nFigures: `latent_pca_<k>_<scene>.png`, `stage_views_<k>_<scene>.png`; samples in `latent_<k>_<scene>.csv`.\n";
-    write_text_atomic(out + "/table.md", md);
-    write_text_atomic(out + "/table.csv", csv.csv());
-    std::printf("\n%s\n%s\nwrote %s/{table.md,table.csv,latent_pca_*.png,latent_*.csv}\n", verdicts.c_str(),
-                stage_table.markdown().c_str(), out.c_str());
+    write_results(out, md, csv, verdicts + "\n" + stage_table.markdown(), "latent_pca_*.png,latent_*.csv");
   });
 }
 

@@ -33,42 +33,22 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The program's name and option texts.
+const PolicyStudy kStudy = {
+    {"trajectories",
+    "Trained policies' trajectories in each scene, coloured by speed (the paper's trajectory figures)",
+    "tiny (CI smoke test) | small (default.yaml, 100 epochs per scene if no --checkpoint, ~10 min) | paper"},
+    "PATH[@SCENE] of a trained policy (repeatable); default: train", "--scenes", "long_traj_mid,long_traj_right",
+    "Scenes to train on when no --checkpoint is given", "Drones per scene (default eval.num_envs: 10; tiny 2)"};
+
 }  // namespace
 
 void register_trajectories(CLI::App& parent) {
-  struct Args {
-    ExperimentArgs common;
-    std::vector<std::string> checkpoints;
-    std::string scenes = "long_traj_mid,long_traj_right";
-    int drones = 0;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* cmd = parent.add_subcommand(
-      "trajectories", "Trained policies' trajectories in each scene, coloured by speed (the paper's trajectory figures)");
-  add_experiment_options(cmd, a->common,
-                         "tiny (CI smoke test) | small (default.yaml, 100 epochs per scene if no --checkpoint, "
-                         "~10 min) | paper");
-  cmd->add_option("--checkpoint", a->checkpoints, "PATH[@SCENE] of a trained policy (repeatable); default: train");
-  cmd->add_option("--scenes", a->scenes, "Scenes to train on when no --checkpoint is given");
-  cmd->add_option("--drones", a->drones, "Drones per scene (default eval.num_envs: 10; tiny 2)");
-  cmd->callback([a] {
-    const ExperimentArgs& ea = a->common;
-    const std::string out = output_dir(ea, "trajectories");
-    fs::create_directories(out);
-    std::vector<CheckpointArg> cks;
-    for (const std::string& s : a->checkpoints) cks.push_back(parse_checkpoint_arg(s));
+  add_policy_study(parent, kStudy, [](const PolicyArgs& a, const std::string& out, std::vector<CheckpointArg> cks) {
+    const ExperimentArgs& ea = a.common;
     if (cks.empty()) {
-      std::string cur;
-      for (char ch : a->scenes + ",") {
-        if (ch != ',') {
-          if (ch != ' ') cur += ch;
-          continue;
-        }
-        if (cur.empty()) continue;
-        cks.push_back({train_default_policy(ea, cur, 100, out + "/train/" + cur, "gradnav experiment trajectories"),
-                       cur});
-        cur.clear();
-      }
+      for (const std::string& sc : split_list(a.scene))
+        cks.push_back({train_default_policy(ea, sc, 100, out + "/train/" + sc, "gradnav experiment trajectories"), sc});
       if (cks.empty()) throw Error("--scenes: no scene given");
     }
     Table t, csv;
@@ -80,7 +60,7 @@ void register_trajectories(CLI::App& parent) {
     for (std::size_t k = 0; k < cks.size(); ++k) {
       EvalOptions eo;
       eo.scene = cks[k].scene;
-      eo.num_envs = a->drones;
+      eo.num_envs = a.drones;
       LoadedPolicy lp = load_policy(cks[k].path, "", eo);
       const EvalResult r = evaluate(*lp.agent, lp.nav(), eo);
       const std::string tag = std::to_string(k + 1) + "_" + r.scene;
@@ -93,11 +73,13 @@ void register_trajectories(CLI::App& parent) {
       std::size_t count = 0;
       std::vector<double> closest(lp.nav().waypoints().size(), 0.0);
       for (const DroneTrace& tr : r.traces) {
-        for (std::size_t i = 1; i < tr.speed.size(); ++i) sum += tr.speed[i], ++count, top = std::max(top, double(tr.speed[i]));
+        for (std::size_t i = 1; i < tr.speed.size(); ++i)
+          sum += tr.speed[i], ++count, top = std::max(top, double(tr.speed[i]));
         for (std::size_t w = 0; w < closest.size(); ++w) closest[w] += tr.closest_approach[w] / double(r.traces.size());
       }
       std::string cl, cl_csv;
-      for (double d : closest) cl += (cl.empty() ? "" : " / ") + fmt_fixed(d, 2), cl_csv += (cl_csv.empty() ? "" : ";") + fmt_fixed(d, 3);
+      for (double d : closest)
+        cl += (cl.empty() ? "" : " / ") + fmt_fixed(d, 2), cl_csv += (cl_csv.empty() ? "" : ";") + fmt_fixed(d, 3);
       const double mean_speed = count ? sum / double(count) : 0.0;
       t.rows.push_back({r.scene, cks[k].path, std::to_string(r.k) + "/" + std::to_string(r.n),
                         fmt_pm(r.reward_mean, r.reward_std), fmt_fixed(mean_speed, 2), fmt_fixed(top, 2), cl});
@@ -114,10 +96,7 @@ void register_trajectories(CLI::App& parent) {
     md += t.markdown();
     md += "\n![trajectories](trajectories.png)\n\nPer policy: `top_view_<k>_<scene>.png`, `eval/<k>_<scene>/eval.md` "
           "(each drone's end reason, clearance, closest approach to every waypoint).\n";
-    write_text_atomic(out + "/table.md", md);
-    write_text_atomic(out + "/table.csv", csv.csv());
-    std::printf("\n%s\nwrote %s/{table.md,table.csv,trajectories.png,top_view_*.png,eval/}\n", t.markdown().c_str(),
-                out.c_str());
+    write_results(out, md, csv, t.markdown(), "trajectories.png,top_view_*.png,eval/");
   });
 }
 
