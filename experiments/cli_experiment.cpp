@@ -74,6 +74,25 @@ struct Row {
   int episodes = 0;
 };
 
+// The algorithms compared, in their order of training and in the curves: the --only key, the label, the name in
+// the help of --<key>-config, the curve colour, the small budget's own keys (over kSmallCommon) and the paper
+// budget's config.
+struct AlgoSpec {
+  const char* key;
+  const char* label;
+  const char* config_name;
+  cv::Scalar color;
+  const char* small_keys;
+  const char* paper_file;
+};
+const AlgoSpec kAlgoSpecs[] = {
+    {"shac", "GRaD-Nav (SHAC)", "GRaD-Nav", cv::Scalar(200, 80, 0), "horizon: 32\n", "experiments/configs/paper.yaml"},
+    {"bptt", "BPTT", "BPTT", cv::Scalar(0, 140, 0), "horizon: 100\n", "experiments/configs/bptt.yaml"},
+    {"ppo", "PPO", "PPO", cv::Scalar(0, 0, 210),
+     "horizon: 32\nppo: {clip: 0.1, entropy_coef: 1.0e-3, value_coef: 0.5, epochs: 5, minibatches: 4}\n",
+     "experiments/configs/ppo.yaml"},
+};
+
 struct Algo {
   std::string key, label;
   cv::Scalar color;
@@ -178,7 +197,7 @@ void register_algorithms(CLI::App& parent) {
   struct Args {
     std::string budget = "small", scene = "long_traj_mid", task, out, only = "shac,bptt,ppo";
     double samples = 0;
-    std::string shac_config, bptt_config, ppo_config;
+    std::string configs[std::size(kAlgoSpecs)];  // --<key>-config of kAlgoSpecs[i]
     bool replot = false;
   };
   auto a = std::make_shared<Args>();
@@ -193,9 +212,9 @@ void register_algorithms(CLI::App& parent) {
       ->check(CLI::IsMember({"hover", "nav"}));
   cmd->add_option("--samples", a->samples, "Env steps per algorithm (overrides the budget's)");
   cmd->add_option("--only", a->only, "Comma-separated subset of shac,bptt,ppo");
-  cmd->add_option("--shac-config", a->shac_config, "GRaD-Nav config YAML (default: the budget's)");
-  cmd->add_option("--bptt-config", a->bptt_config, "BPTT config YAML (default: the budget's)");
-  cmd->add_option("--ppo-config", a->ppo_config, "PPO config YAML (default: the budget's)");
+  for (std::size_t i = 0; i < std::size(kAlgoSpecs); ++i)
+    cmd->add_option(std::string("--") + kAlgoSpecs[i].key + "-config", a->configs[i],
+                    std::string(kAlgoSpecs[i].config_name) + " config YAML (default: the budget's)");
   cmd->add_option("-o,--out", a->out, "Run folder (default results/algorithms/<budget>_<task>)");
   cmd->add_flag("--replot", a->replot, "No training: redraw the figures and tables from <out>/metrics.csv, eval.csv");
   cmd->callback([a] {
@@ -207,28 +226,22 @@ void register_algorithms(CLI::App& parent) {
     const std::string out = a->out.empty() ? "results/algorithms/" + a->budget + "_" + task : a->out;
     fs::create_directories(out);
     std::vector<Algo> algos;
-    auto add = [&](const std::string& key, const std::string& label, cv::Scalar color, const std::string& file,
-                   const std::string& small_text, const std::string& paper_file) {
-      if (("," + a->only + ",").find("," + key + ",") == std::string::npos) return;
+    for (std::size_t i = 0; i < std::size(kAlgoSpecs); ++i) {
+      const AlgoSpec& spec = kAlgoSpecs[i];
+      if (("," + a->only + ",").find(std::string(",") + spec.key + ",") == std::string::npos) continue;
       Algo al;
-      al.key = key, al.label = label, al.color = color;
-      const std::string f = !file.empty() ? file : !small ? paper_file : task == "nav" ? small_nav : "";
+      al.key = spec.key, al.label = spec.label, al.color = spec.color;
+      const std::string& file = a->configs[i];
+      const std::string f = !file.empty() ? file : !small ? spec.paper_file : task == "nav" ? small_nav : "";
       if (f.empty()) {
-        al.config_text = small_text;
-        al.config_file = out + "/config_" + key + ".yaml";
+        al.config_text = kSmallCommon + std::string(spec.small_keys);
+        al.config_file = out + "/config_" + al.key + ".yaml";
       } else {
         al.config_text = read_text(f);
         al.config_file = f;
       }
       algos.push_back(al);
-    };
-    const std::string common = kSmallCommon;
-    add("shac", "GRaD-Nav (SHAC)", cv::Scalar(200, 80, 0), a->shac_config, common + "horizon: 32\n",
-        "experiments/configs/paper.yaml");
-    add("bptt", "BPTT", cv::Scalar(0, 140, 0), a->bptt_config, common + "horizon: 100\n", "experiments/configs/bptt.yaml");
-    add("ppo", "PPO", cv::Scalar(0, 0, 210), a->ppo_config,
-        common + "horizon: 32\nppo: {clip: 0.1, entropy_coef: 1.0e-3, value_coef: 0.5, epochs: 5, minibatches: 4}\n",
-        "experiments/configs/ppo.yaml");
+    }
     if (algos.empty()) throw Error("--only '" + a->only + "': expected a subset of shac,bptt,ppo");
 
     std::ofstream csv;
