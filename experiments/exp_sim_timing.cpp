@@ -33,6 +33,32 @@ struct Share {
 };
 constexpr Share kPaper{33.5, 55.7, 10.8};
 
+// The budgets, as --budget's help lists them. smoke: 4 steps per mode and one horizon of 4 (the CI smoke test).
+struct Budget {
+  const char* name;
+  const char* note;
+  int envs;
+  bool smoke;
+};
+const Budget kBudgets[] = {{"tiny", "CI smoke test", 8, true},
+                           {"small", "default, 128 envs", 128, false},
+                           {"paper", "same as small", 128, false}};
+
+std::string budget_help() {  // "tiny (CI smoke test) | small (...) | paper (...)"
+  std::string h;
+  for (const Budget& b : kBudgets) h += (h.empty() ? "" : " | ") + std::string(b.name) + " (" + b.note + ")";
+  return h;
+}
+
+const Budget& find_budget(const std::string& name) {  // throws "--budget: expected tiny, small or paper, got '..'"
+  std::string names;
+  for (std::size_t i = 0; i < std::size(kBudgets); ++i) {
+    if (kBudgets[i].name == name) return kBudgets[i];
+    names += std::string(i == 0 ? "" : i + 1 < std::size(kBudgets) ? ", " : " or ") + kBudgets[i].name;
+  }
+  throw Error("--budget: expected " + names + ", got '" + name + "'");
+}
+
 Share three_item_share(const SimTimingRow& r) {
   const double s = r.dynamics_ms + r.render_ms + r.collision_ms;
   if (s <= 0) return {0, 0, 0};
@@ -85,22 +111,19 @@ void register_sim_timing(CLI::App& parent) {
   auto a = std::make_shared<Args>();
   CLI::App* cmd = parent.add_subcommand(
       "sim-timing", "The paper's simulation-time table: % of the step in dynamics, rendering, collision (128 envs)");
-  cmd->add_option("--budget", a->budget, "tiny (CI smoke test) | small (default, 128 envs) | paper (same as small)");
+  cmd->add_option("--budget", a->budget, budget_help());
   cmd->add_option("--scene", a->scene, "Named scene or scene YAML (default long_traj_mid)");
   cmd->add_option("--envs", a->envs, "Override the number of envs");
   cmd->add_option("--threads", a->threads, "Renderer/LibTorch threads (default 0 = all cores)");
   cmd->add_option("-o,--out", a->out, "Output folder (default results/sim-timing/<budget>)");
   cmd->callback([a] {
     experiments::SimTimingOptions opt;
-    if (a->budget == "tiny") {
-      opt.env.num_envs = 8;
+    const Budget& budget = find_budget(a->budget);
+    opt.env.num_envs = budget.envs;
+    if (budget.smoke) {
       opt.steps = 4;
       opt.horizon = 4;
       opt.horizons = 1;
-    } else if (a->budget == "small" || a->budget == "paper") {
-      opt.env.num_envs = 128;
-    } else {
-      throw Error("--budget: expected tiny, small or paper, got '" + a->budget + "'");
     }
     if (a->envs < 0) throw Error("--envs: must be positive, got " + std::to_string(a->envs));
     if (a->envs > 0) opt.env.num_envs = a->envs;
