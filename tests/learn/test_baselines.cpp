@@ -12,11 +12,14 @@
 #include "learn/bptt.h"
 #include "learn/hover_env.h"
 #include "learn/ppo.h"
+#include "tests/learn/curve_stats.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
 
 namespace {
+
+using gradnav::learn::test::mean_over;
 
 // A 2-D point that must reach and stay at the origin: p <- p + 0.1 a[:, :2] (a in [-1, 1]^4, the last two
 // components ignored), reward 1 - |p|, terminated when |p| > 3, episodes of `length` steps, starts uniform in
@@ -147,12 +150,7 @@ TEST_CASE("PPO solves the 2-D point task with simulator gradients off", "[learn]
     kl = s.approx_kl;
     REQUIRE(std::isfinite(s.base.actor_loss));
   }
-  auto avg = [&](int lo, int hi) {
-    double s = 0;
-    for (int i = lo; i < hi; ++i) s += rew[i];
-    return s / (hi - lo);
-  };
-  const double first = avg(0, 3), last = avg(cfg.train.max_epochs - 5, cfg.train.max_epochs);
+  const double first = mean_over(rew, 0, 3), last = mean_over(rew, cfg.train.max_epochs - 5, cfg.train.max_epochs);
   INFO("mean reward per step: first 3 iterations " << first << ", last 5 " << last << "; approx KL " << kl);
   CHECK(last > first + 0.3);
   CHECK(last > 0.55);  // near the origin on average (random: about -0.1)
@@ -181,12 +179,7 @@ hover: {num_envs: 32, episode_length: 50, seed: 5}
     rew.push_back(s.mean_step_reward);
     CHECK(s.critic_loss == 0.0);
   }
-  auto avg = [&](int lo, int hi) {
-    double s = 0;
-    for (int i = lo; i < hi; ++i) s += rew[i];
-    return s / (hi - lo);
-  };
-  const double first = avg(0, 3), last = avg(cfg.max_epochs - 3, cfg.max_epochs);
+  const double first = mean_over(rew, 0, 3), last = mean_over(rew, cfg.max_epochs - 3, cfg.max_epochs);
   INFO("mean reward per step: first 3 epochs " << first << ", last 3 " << last);
   CHECK(last > first + 0.3);
 }

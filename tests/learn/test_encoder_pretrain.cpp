@@ -10,18 +10,14 @@
 #include "core/error.h"
 #include "learn/encoder_pretrain.h"
 #include "learn/networks.h"
+#include "tests/temp_dir.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("gradnav_test_pretrain_" + name);
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d.string();
-}
+using gradnav::test::TempDir;
 
 // A tiny budget: 600 + 200 images of long_traj_mid, 10 epochs of 19 batches (~10 s on one core).
 EncoderPretrainConfig tiny_config(const std::string& dir) {
@@ -41,8 +37,8 @@ EncoderPretrainConfig tiny_config(const std::string& dir) {
 }  // namespace
 
 TEST_CASE("encoder pretraining: the held-out depth loss falls below the frozen random probe's", "[learn][pretrain]") {
-  const std::string dir = temp_dir("tiny");
-  const EncoderPretrainConfig cfg = tiny_config(dir);
+  const TempDir tmp("test_pretrain_tiny");
+  const EncoderPretrainConfig cfg = tiny_config(tmp.dir.string());
   VisualEncoder enc{nullptr};
   int render_calls = 0, train_calls = 0;
   const EncoderPretrainResult r = pretrain_encoder(cfg, enc, [&](const EncoderPretrainProgress& p) {
@@ -63,23 +59,23 @@ TEST_CASE("encoder pretraining: the held-out depth loss falls below the frozen r
   for (auto& p : enc->parameters()) CHECK_FALSE(p.requires_grad());  // frozen again, ready for the policy
 
   // The saved weights (backbone + depth head) are what visual.weights loads: the same embedding.
-  enc->save_backbone(dir + "/encoder.pt");
+  enc->save_backbone(tmp.path("encoder.pt"));
   VisualEncoder loaded("small_cnn", 24);
-  loaded->load_backbone(dir + "/encoder.pt");
+  loaded->load_backbone(tmp.path("encoder.pt"));
   const torch::Tensor rgb = torch::rand({4, 36, 64, 3});
   CHECK(torch::equal(loaded->forward(rgb), enc->forward(rgb)));
 }
 
 TEST_CASE("encoder pretraining: bad settings are refused", "[learn][pretrain]") {
-  const std::string dir = temp_dir("bad");
+  const TempDir tmp("test_pretrain_bad");
   VisualEncoder enc{nullptr};
-  EncoderPretrainConfig c = tiny_config(dir);
+  EncoderPretrainConfig c = tiny_config(tmp.dir.string());
   c.epochs = 0;
   CHECK_THROWS_WITH(pretrain_encoder(c, enc), Catch::Contains("epochs must be positive"));
-  c = tiny_config(dir);
+  c = tiny_config(tmp.dir.string());
   c.backbone = "none";
   CHECK_THROWS_WITH(pretrain_encoder(c, enc), Catch::Contains("nothing to train"));
-  c = tiny_config(dir);
+  c = tiny_config(tmp.dir.string());
   c.scene = "no_such_scene";
   CHECK_THROWS_AS(pretrain_encoder(c, enc), Error);
 }

@@ -12,21 +12,20 @@
 #include "learn/networks.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
+#include "tests/learn/curve_stats.h"
 #include "tests/learn/trainer_test_util.h"
+#include "tests/temp_dir.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
 
 namespace {
 
+using gradnav::learn::test::mean_over;
+
 using U = std::vector<int64_t>;
 
-std::string temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("gradnav_test_learn_" + name);
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d.string();
-}
+using gradnav::test::TempDir;
 
 // A small, fast hover configuration (networks narrower than the paper's so the test stays short).
 TrainConfig hover_config() {
@@ -45,9 +44,9 @@ hover: {num_envs: 32, episode_length: 60, seed: 5}
   return c;
 }
 
-using test::bitwise_equal;
+using learn::test::bitwise_equal;
 
-std::vector<torch::Tensor> all_params(const Trainer& t) { return test::agent_state(t); }
+std::vector<torch::Tensor> all_params(const Trainer& t) { return learn::test::agent_state(t); }
 
 // Builds a TorchScript module with the same parameter tree as `m` (what a scripted torchvision model provides).
 torch::jit::Module to_jit(const torch::nn::Module& m, const std::string& qual) {
@@ -156,12 +155,12 @@ TEST_CASE("visual encoder: frozen backbone -> 512 -> e in R^24, no gradient", "[
 }
 
 TEST_CASE("visual encoder: SqueezeNet 1.1 weights load from a TorchScript file with torchvision's names", "[learn]") {
-  const std::string dir = temp_dir("squeezenet");
+  const TempDir tmp("test_learn_squeezenet");
   torch::manual_seed(4);
   torch::nn::Sequential src = squeezenet11_features();
   torch::jit::Module root(c10::QualifiedName("__torch__.SqueezeNet"));
   root.register_module("features", to_jit(*src, "Features"));
-  const std::string path = dir + "/squeezenet1_1.pt";
+  const std::string path = tmp.path("squeezenet1_1.pt");
   root.save(path);
 
   VisualEncoder enc("squeezenet", 24);
@@ -179,11 +178,11 @@ TEST_CASE("visual encoder: SqueezeNet 1.1 weights load from a TorchScript file w
   // A file with the wrong architecture is refused with the parameter's name.
   torch::jit::Module bad(c10::QualifiedName("__torch__.Bad"));
   bad.register_module("features", to_jit(*small_cnn_features(), "BadFeatures"));
-  bad.save(dir + "/bad.pt");
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/bad.pt"), Catch::Contains("features."));
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/missing.pt"), Catch::Contains("not found"));
-  std::ofstream(dir + "/garbage.pt") << "not a zip";
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/garbage.pt"), Catch::Contains("not a TorchScript file"));
+  bad.save(tmp.path("bad.pt"));
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("bad.pt")), Catch::Contains("features."));
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("missing.pt")), Catch::Contains("not found"));
+  std::ofstream(tmp.path("garbage.pt")) << "not a zip";
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("garbage.pt")), Catch::Contains("not a TorchScript file"));
 }
 
 TEST_CASE("running mean/std: parallel merge equals the statistics of all data", "[learn]") {
@@ -234,12 +233,7 @@ TEST_CASE("SHAC improves the return on the state-only hover task", "[learn][slow
   ShacTrainer trainer(cfg, env);
   std::vector<double> step_reward;
   for (int e = 0; e < cfg.max_epochs; ++e) step_reward.push_back(trainer.train_epoch().mean_step_reward);
-  auto avg = [&](int lo, int hi) {
-    double s = 0;
-    for (int i = lo; i < hi; ++i) s += step_reward[i];
-    return s / (hi - lo);
-  };
-  const double first = avg(0, 5), last = avg(cfg.max_epochs - 5, cfg.max_epochs);
+  const double first = mean_over(step_reward, 0, 5), last = mean_over(step_reward, cfg.max_epochs - 5, cfg.max_epochs);
   INFO("mean reward per step: first 5 epochs " << first << ", last 5 " << last);
   CHECK(last > first + 0.3);
 }
@@ -281,7 +275,7 @@ TEST_CASE("NaN/Inf guard: a non-finite loss skips the actor update and is counte
 }
 
 TEST_CASE("checkpoint round trip and identical resume", "[learn]") {
-  const std::string dir = temp_dir("resume");
+  const TempDir tmp("test_learn_resume");
   TrainConfig cfg = hover_config();
 
   // Uninterrupted: 4 epochs.
@@ -296,9 +290,9 @@ TEST_CASE("checkpoint round trip and identical resume", "[learn]") {
   b.set_config_text("task: hover\n");
   b.train_epoch();
   b.train_epoch();
-  const std::string path = dir + "/ckpt.pt";
+  const std::string path = tmp.path("ckpt.pt");
   b.save(path);
-  for (const auto& entry : std::filesystem::directory_iterator(dir))  // no temporary file left behind
+  for (const auto& entry : std::filesystem::directory_iterator(tmp.dir))  // no temporary file left behind
     CHECK(entry.path().filename().string().rfind(".tmp", 0) == std::string::npos);
   CHECK(ShacTrainer::read_config_text(path) == "task: hover\n");
 
@@ -320,11 +314,11 @@ TEST_CASE("checkpoint round trip and identical resume", "[learn]") {
   HoverEnv env_d(cfg.hover);
   ShacTrainer d(other, env_d);
   CHECK_THROWS_WITH(d.load(path), Catch::Contains("ckpt.pt"));
-  CHECK_THROWS_WITH(d.load(dir + "/none.pt"), Catch::Contains("not found"));
+  CHECK_THROWS_WITH(d.load(tmp.path("none.pt")), Catch::Contains("not found"));
 }
 
 TEST_CASE("export: one TorchScript module (encoder + CENet + actor + normalizer) reproduces the C++ actions", "[learn]") {
-  const std::string dir = temp_dir("export");
+  const TempDir tmp("test_learn_export");
   for (const std::string backbone : {"small_cnn", "small_cnn_global", "squeezenet"}) {
     torch::manual_seed(7);
     Actor actor(16 + 16 + 24, U{64, 32}, 4, -1.0);
@@ -332,7 +326,7 @@ TEST_CASE("export: one TorchScript module (encoder + CENet + actor + normalizer)
     VisualEncoder visual(backbone, 24);
     RunningMeanStd rms(16 + 16 + 24);
     rms->update(torch::randn({50, 56}) * 3 + 1);
-    const std::string path = dir + "/policy_" + backbone + ".pt";
+    const std::string path = tmp.path("policy_" + backbone + ".pt");
     export_policy(path, actor, cenet, visual, rms.get() ? &rms : nullptr, true, 16);
     torch::jit::Module m = torch::jit::load(path);
     CHECK(m.attr("contract").toStringRef().find("obs [N,16]") != std::string::npos);

@@ -13,18 +13,14 @@
 #include "core/error.h"
 #include "learn/networks.h"
 #include "learn/onnx_io.h"
+#include "tests/temp_dir.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("gradnav_test_onnx_" + name);
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d.string();
-}
+using gradnav::test::TempDir;
 
 onnx::Tensor to_onnx(const std::string& name, const torch::Tensor& t) {
   onnx::Tensor o;
@@ -149,42 +145,42 @@ TEST_CASE("onnx reader: packed dims, unknown fields, DOUBLE and non-float tensor
 
 TEST_CASE("visual encoder: SqueezeNet 1.1 weights load from ONNX with torchvision's names, as from TorchScript",
           "[learn][onnx]") {
-  const std::string dir = temp_dir("named");
+  const TempDir tmp("test_onnx_named");
   torch::manual_seed(11);
   VisualEncoder src("squeezenet", 24);
-  src->save_backbone(dir + "/squeezenet.pt");
-  onnx::write_model(dir + "/squeezenet.onnx", named_model(src, true));
-  CHECK(std::filesystem::file_size(dir + "/squeezenet.onnx") > 2'800'000);  // 0.72 M floats (features + fc)
+  src->save_backbone(tmp.path("squeezenet.pt"));
+  onnx::write_model(tmp.path("squeezenet.onnx"), named_model(src, true));
+  CHECK(std::filesystem::file_size(tmp.path("squeezenet.onnx")) > 2'800'000);  // 0.72 M floats (features + fc)
 
   VisualEncoder from_ts("squeezenet", 24), from_onnx("squeezenet", 24);
   CHECK_FALSE(same_parameters(src, from_onnx));
-  from_ts->load_backbone(dir + "/squeezenet.pt");
-  from_onnx->load_backbone(dir + "/squeezenet.onnx");
+  from_ts->load_backbone(tmp.path("squeezenet.pt"));
+  from_onnx->load_backbone(tmp.path("squeezenet.onnx"));
   CHECK(same_parameters(src, from_onnx));  // features.* and fc.*
   const torch::Tensor rgb = torch::rand({3, 36, 64, 3});
   CHECK(torch::equal(from_onnx->forward(rgb), from_ts->forward(rgb)));
 
   // The format is picked by content too: the same ONNX bytes under another extension.
-  std::filesystem::copy_file(dir + "/squeezenet.onnx", dir + "/squeezenet.weights");
+  std::filesystem::copy_file(tmp.path("squeezenet.onnx"), tmp.path("squeezenet.weights"));
   VisualEncoder by_content("squeezenet", 24);
-  by_content->load_backbone(dir + "/squeezenet.weights");
+  by_content->load_backbone(tmp.path("squeezenet.weights"));
   CHECK(same_parameters(src, by_content));
 
   // An export of `features` alone names them 0.weight, 3.squeeze.weight, ...
   onnx::Model bare = named_model(src, false);
   for (auto& t : bare.initializers) t.name = t.name.substr(std::string("features.").size());
-  onnx::write_model(dir + "/features_only.onnx", bare, /*float_data=*/true);
+  onnx::write_model(tmp.path("features_only.onnx"), bare, /*float_data=*/true);
   VisualEncoder from_bare("squeezenet", 24);
-  from_bare->load_backbone(dir + "/features_only.onnx");
+  from_bare->load_backbone(tmp.path("features_only.onnx"));
   CHECK(torch::equal(from_bare->pooled(rgb), from_ts->pooled(rgb)));
 }
 
 TEST_CASE("visual encoder: anonymous ONNX initializers are matched through the Conv nodes in order", "[learn][onnx]") {
-  const std::string dir = temp_dir("anonymous");
+  const TempDir tmp("test_onnx_anonymous");
   torch::manual_seed(12);
   for (const std::string backbone : {"squeezenet", "small_cnn"}) {
     VisualEncoder src(backbone, 24);
-    const std::string path = dir + "/" + backbone + ".onnx";
+    const std::string path = tmp.path(backbone + ".onnx");
     onnx::write_model(path, anonymous_model(src, 5));
     VisualEncoder enc(backbone, 24);
     const torch::Tensor fc_before = enc->fc->weight.clone();
@@ -200,20 +196,20 @@ TEST_CASE("visual encoder: anonymous ONNX initializers are matched through the C
   onnx::Model m = anonymous_model(src, 6);
   m.nodes.erase(std::find_if(m.nodes.begin(), m.nodes.end(),
                              [](const onnx::Node& n) { return n.name == "/features/4.weight/Conv"; }));
-  onnx::write_model(dir + "/short.onnx", m);
+  onnx::write_model(tmp.path("short.onnx"), m);
   VisualEncoder enc("small_cnn", 24);
   // Conv #2 is now the 4th layer's: its shape gives it away.
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/short.onnx"),
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("short.onnx")),
                     Catch::Contains("short.onnx") && Catch::Contains("features.4.weight") &&
                         Catch::Contains("has shape [128, 128, 3, 3], expected [128, 64, 3, 3]"));
 }
 
 TEST_CASE("visual encoder: truncated, garbage and mismatched ONNX files are refused and change nothing",
           "[learn][onnx]") {
-  const std::string dir = temp_dir("bad");
+  const TempDir tmp("test_onnx_bad");
   torch::manual_seed(13);
   VisualEncoder src("squeezenet", 24);
-  const std::string good = dir + "/good.onnx";
+  const std::string good = tmp.path("good.onnx");
   onnx::write_model(good, named_model(src, true));
   const std::string bytes = read_bytes(good);
 
@@ -222,32 +218,32 @@ TEST_CASE("visual encoder: truncated, garbage and mismatched ONNX files are refu
   for (const auto& p : enc->named_parameters(true)) before->named_parameters(true)[p.key()].copy_(p.value());
 
   // Cut in the middle of the graph (and of a tensor).
-  write_bytes(dir + "/truncated.onnx", bytes.substr(0, bytes.size() / 2));
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/truncated.onnx"),
+  write_bytes(tmp.path("truncated.onnx"), bytes.substr(0, bytes.size() / 2));
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("truncated.onnx")),
                     Catch::Contains("truncated.onnx") && Catch::Contains("truncated"));
-  write_bytes(dir + "/text.onnx", "this is not a protobuf file at all\n");
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/text.onnx"), Catch::Contains("text.onnx: not a valid ONNX model"));
-  write_bytes(dir + "/empty.onnx", "");
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/empty.onnx"), Catch::Contains("empty file"));
+  write_bytes(tmp.path("text.onnx"), "this is not a protobuf file at all\n");
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("text.onnx")), Catch::Contains("text.onnx: not a valid ONNX model"));
+  write_bytes(tmp.path("empty.onnx"), "");
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("empty.onnx")), Catch::Contains("empty file"));
   std::mt19937 rng(1);
   std::string noise(4096, '\0');
   for (char& c : noise) c = char(rng());
-  write_bytes(dir + "/noise.onnx", noise);
-  CHECK_THROWS_AS(enc->load_backbone(dir + "/noise.onnx"), Error);
+  write_bytes(tmp.path("noise.onnx"), noise);
+  CHECK_THROWS_AS(enc->load_backbone(tmp.path("noise.onnx")), Error);
 
   // A small_cnn file for a SqueezeNet encoder: the first parameter's shape.
   VisualEncoder small("small_cnn", 24);
-  onnx::write_model(dir + "/small.onnx", named_model(small, false));
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/small.onnx"),
+  onnx::write_model(tmp.path("small.onnx"), named_model(small, false));
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("small.onnx")),
                     Catch::Contains("small.onnx") && Catch::Contains("'features.0.weight'") &&
                         Catch::Contains("has shape [32, 3, 5, 5], expected [64, 3, 3, 3]"));
   // A missing tensor, with no graph to fall back on.
   onnx::Model m = named_model(src, false);
   m.initializers.pop_back();
-  onnx::write_model(dir + "/missing.onnx", m);
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/missing.onnx"),
+  onnx::write_model(tmp.path("missing.onnx"), m);
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("missing.onnx")),
                     Catch::Contains("missing.onnx") && Catch::Contains("'features.12.expand3x3.bias'") &&
                         Catch::Contains("0 Conv nodes"));
-  CHECK_THROWS_WITH(enc->load_backbone(dir + "/absent.onnx"), Catch::Contains("not found"));
+  CHECK_THROWS_WITH(enc->load_backbone(tmp.path("absent.onnx")), Catch::Contains("not found"));
   CHECK(same_parameters(enc, before));
 }

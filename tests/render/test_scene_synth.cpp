@@ -16,6 +16,7 @@
 #include "render/rasterizer.h"
 #include "render/scene_synth.h"
 #include "render/splat_io.h"
+#include "tests/temp_dir.h"
 
 using namespace gradnav;
 namespace fs = std::filesystem;
@@ -23,6 +24,8 @@ using Eigen::Vector3d;
 using Eigen::Vector3f;
 
 namespace {
+
+using gradnav::test::TempDir;
 
 // The 3-sigma ellipsoid of Gaussian i lies in the half-space {x : u.(x - mu) <= 3 sqrt(u' Sigma u)} for any unit
 // u, so |p - mu| - 3 sqrt(u' Sigma u) with u toward p is a lower bound on the distance from p to the ellipsoid.
@@ -58,19 +61,6 @@ bool same_cloud(const GaussianCloud& a, const GaussianCloud& b) {
 }
 
 bool is_gate_orange(const Vector3f& c) { return c.x() > 0.6 && c.y() < 0.5 && c.z() < 0.2 && c.x() > 1.8 * c.y(); }
-
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag)
-      : path(fs::temp_directory_path() / ("gradnav_synth_" + tag + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 }  // namespace
 
@@ -318,27 +308,27 @@ TEST_CASE("unknown scene names are an error that lists the named scenes", "[scen
     CHECK(msg.find("gate_centre") != std::string::npos);
     for (const auto& n : named_scene_names()) CHECK(msg.find(n) != std::string::npos);
   }
-  TempDir dir("unknown");
-  CHECK_THROWS_WITH(resolve_scene("no_such_scene", dir.path.string()), Catch::Contains("long_traj_mid"));
-  CHECK(fs::is_empty(dir.path));
+  TempDir dir("synth_unknown");
+  CHECK_THROWS_WITH(resolve_scene("no_such_scene", dir.dir.string()), Catch::Contains("long_traj_mid"));
+  CHECK(fs::is_empty(dir.dir));
 }
 
 TEST_CASE("write_scene writes a PLY and a YAML that load back to the same scene", "[scene_synth]") {
-  TempDir dir("write");
+  TempDir dir("synth_write");
   SynthOptions o;
   o.target_gaussians = 10000;
   const SynthScene s = synthesize_scene("long_traj_mid", o);
-  const std::string yaml = write_scene(s, dir.path.string());
+  const std::string yaml = write_scene(s, dir.dir.string());
   CHECK(fs::path(yaml).filename() == "long_traj_mid.yaml");
-  CHECK(fs::exists(dir.path / "long_traj_mid.ply"));
+  CHECK(fs::exists(dir.dir / "long_traj_mid.ply"));
   // No temporary files are left behind.
   std::size_t entries = 0;
-  for (auto it = fs::directory_iterator(dir.path); it != fs::directory_iterator(); ++it) ++entries;
+  for (auto it = fs::directory_iterator(dir.dir); it != fs::directory_iterator(); ++it) ++entries;
   CHECK(entries == 2);
 
   const SceneSpec back = SceneSpec::load(yaml);
   CHECK(back.name == s.spec.name);
-  CHECK(fs::equivalent(back.splat_path, dir.path / "long_traj_mid.ply"));
+  CHECK(fs::equivalent(back.splat_path, dir.dir / "long_traj_mid.ply"));
   CHECK(back.bounds_W.min().isApprox(s.spec.bounds_W.min()));
   CHECK(back.bounds_W.max().isApprox(s.spec.bounds_W.max()));
   CHECK(back.start_W.isApprox(s.spec.start_W));
@@ -360,21 +350,21 @@ TEST_CASE("write_scene writes a PLY and a YAML that load back to the same scene"
 }
 
 TEST_CASE("resolve_scene passes YAML paths through and synthesizes named scenes once", "[scene_synth]") {
-  TempDir dir("resolve");
-  CHECK(resolve_scene("some/where/scene.yaml", dir.path.string()) == "some/where/scene.yaml");
-  CHECK(resolve_scene("other.yml", dir.path.string()) == "other.yml");
+  TempDir dir("synth_resolve");
+  CHECK(resolve_scene("some/where/scene.yaml", dir.dir.string()) == "some/where/scene.yaml");
+  CHECK(resolve_scene("other.yml", dir.dir.string()) == "other.yml");
 
-  const std::string yaml = resolve_scene("gate_left", dir.path.string());
-  CHECK(fs::equivalent(yaml, dir.path / "gate_left.yaml"));
+  const std::string yaml = resolve_scene("gate_left", dir.dir.string());
+  CHECK(fs::equivalent(yaml, dir.dir / "gate_left.yaml"));
   const SceneSpec spec = SceneSpec::load(yaml);
   CHECK(spec.name == "gate_left");
   CHECK(fs::exists(spec.splat_path));
   const auto written = fs::last_write_time(spec.splat_path);
   // A second call finds the cached files and does not rewrite them.
-  CHECK(fs::equivalent(resolve_scene("gate_left", dir.path.string()), yaml));
+  CHECK(fs::equivalent(resolve_scene("gate_left", dir.dir.string()), yaml));
   CHECK(fs::last_write_time(spec.splat_path) == written);
   // An existing file is returned as-is whatever its extension.
-  CHECK(resolve_scene(spec.splat_path, dir.path.string()) == spec.splat_path);
+  CHECK(resolve_scene(spec.splat_path, dir.dir.string()) == spec.splat_path);
 }
 
 // Not a test: regenerates the figures in docs/scenes/ (run `test_render "[.figures]"`). First-person views from
@@ -424,7 +414,7 @@ TEST_CASE("scene figures for docs/scenes", "[.figures]") {
 }
 
 TEST_CASE("concurrent resolve_scene calls all see complete files", "[scene_synth]") {
-  TempDir dir("concurrent");
+  TempDir dir("synth_concurrent");
   std::vector<std::string> results(4);
   std::vector<std::size_t> counts(4, 0);
   std::vector<std::string> errors(4);
@@ -432,7 +422,7 @@ TEST_CASE("concurrent resolve_scene calls all see complete files", "[scene_synth
   for (int t = 0; t < 4; ++t)
     threads.emplace_back([&, t] {
       try {
-        results[t] = resolve_scene("gate_right", dir.path.string());
+        results[t] = resolve_scene("gate_right", dir.dir.string());
         counts[t] = read_ply(SceneSpec::load(results[t]).splat_path).size();
       } catch (const std::exception& e) {
         errors[t] = e.what();
@@ -446,7 +436,7 @@ TEST_CASE("concurrent resolve_scene calls all see complete files", "[scene_synth
     CHECK(counts[t] == expected);
   }
   std::size_t entries = 0;
-  for (auto it = fs::directory_iterator(dir.path); it != fs::directory_iterator(); ++it) ++entries;
+  for (auto it = fs::directory_iterator(dir.dir); it != fs::directory_iterator(); ++it) ++entries;
   CHECK(entries == 2);  // the PLY and the YAML, no leftovers
 }
 
