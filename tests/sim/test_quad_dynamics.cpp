@@ -9,18 +9,15 @@
 
 #include "core/conventions.h"
 #include "sim/quad_dynamics.h"
+#include "tests/sim/quad_test_util.h"
 
 using namespace gradnav;
 using namespace gradnav::sim;
 
 namespace {
 
-QuadConfig quiet_config() {
-  QuadConfig c;
-  c.thrust_noise_std = 0.0;
-  c.body_rate_noise_std = 0.0;
-  return c;
-}
+using gradnav::test::quiet_config;
+using gradnav::test::randomized_params;
 
 DomainRandomizationConfig no_dr() {
   DomainRandomizationConfig d;
@@ -71,9 +68,8 @@ TEST_CASE("the thrust axis is the third column of the correct Hamilton rotation 
 TEST_CASE("hovering at c = m g / T_max stays still", "[sim][dynamics]") {
   for (const auto dtype : {at::kFloat, at::kDouble}) {
     QuadDynamics dyn(quiet_config());
-    std::mt19937_64 rng(7);
     const int64_t n = 4;
-    const QuadParams params = make_params(dyn.config(), DomainRandomizationConfig{}, n, &rng, dtype);
+    const QuadParams params = randomized_params(dyn, n, 7, dtype);
     const at::Tensor p0 = at::tensor({0.0, 0.0, 1.3}, at::kDouble).to(dtype).repeat({n, 1});
     QuadState s = hover_state(params, p0, identity_quats(n, dtype));
     const at::Tensor action = action_for(dyn, n, Eigen::Vector3d::Zero(), params.hover_thrust());
@@ -215,9 +211,8 @@ TEST_CASE("the quaternion stays normalized over long rollouts", "[sim][dynamics]
 TEST_CASE("a batched run equals one-environment runs", "[sim][dynamics]") {
   for (const auto dtype : {at::kFloat, at::kDouble}) {
     QuadDynamics batched(quiet_config());
-    std::mt19937_64 rng(9);
     const int64_t n = 5;
-    const QuadParams params = make_params(batched.config(), DomainRandomizationConfig{}, n, &rng, dtype);
+    const QuadParams params = randomized_params(batched, n, 9, dtype);
     at::manual_seed(1);
     const at::Tensor p0 = at::rand({n, 3}).to(dtype);
     const at::Tensor q0 = (identity_quats(n, dtype) + 0.2 * at::rand({n, 4}).to(dtype));

@@ -7,17 +7,14 @@
 
 
 #include "sim/quad_dynamics.h"
+#include "tests/sim/quad_test_util.h"
 
 using namespace gradnav::sim;
 
 namespace {
 
-QuadConfig quiet_config() {
-  QuadConfig c;
-  c.thrust_noise_std = 0.0;
-  c.body_rate_noise_std = 0.0;
-  return c;
-}
+using gradnav::test::quiet_config;
+using gradnav::test::randomized_params;
 
 // Random packed input states [n, kStateInputDim]: moving, spinning, tilted, mid-command.
 at::Tensor random_states(int64_t n, uint64_t seed) {
@@ -85,19 +82,25 @@ double max_relative_error(const at::Tensor& ad, const at::Tensor& fd) {
   return ((ad - fd).abs() / (fd.abs() + 1.0)).max().item<double>();
 }
 
+// Autograd against finite differences (h = 1e-6) for `n` randomized drones (parameters of `param_seed`) from random
+// states of `state_seed` and actions inside (-1, 1), away from the clamp, over `steps` steps: both Jacobians agree
+// within `tol` (relative). Returns the autograd ones for further checks.
+Jacobians checked_jacobians(int64_t n, uint64_t param_seed, uint64_t state_seed, int steps, double tol) {
+  QuadDynamics dyn(quiet_config());
+  const QuadParams params = randomized_params(dyn, n, param_seed, at::kDouble);
+  const at::Tensor x0 = random_states(n, state_seed);
+  const at::Tensor a0 = at::rand({n, 4}, at::kDouble) * 1.6 - 0.8;
+  const Jacobians ad = autograd_jacobians(dyn, params, x0, a0, steps);
+  const Jacobians fd = finite_difference_jacobians(dyn, params, x0, a0, steps, 1e-6);
+  CHECK(max_relative_error(ad.d_state, fd.d_state) < tol);
+  CHECK(max_relative_error(ad.d_action, fd.d_action) < tol);
+  return ad;
+}
+
 }  // namespace
 
 TEST_CASE("one-step Jacobians match central finite differences in double precision", "[sim][gradients]") {
-  QuadDynamics dyn(quiet_config());
-  std::mt19937_64 rng(21);
-  const int64_t n = 6;
-  const QuadParams params = make_params(dyn.config(), DomainRandomizationConfig{}, n, &rng, at::kDouble);
-  const at::Tensor x0 = random_states(n, 5);
-  const at::Tensor a0 = at::rand({n, 4}, at::kDouble) * 1.6 - 0.8;  // inside (-1, 1): away from the clamp
-  const Jacobians ad = autograd_jacobians(dyn, params, x0, a0, 1);
-  const Jacobians fd = finite_difference_jacobians(dyn, params, x0, a0, 1, 1e-6);
-  CHECK(max_relative_error(ad.d_state, fd.d_state) < 1e-7);
-  CHECK(max_relative_error(ad.d_action, fd.d_action) < 1e-7);
+  const Jacobians ad = checked_jacobians(6, 21, 5, 1, 1e-7);
   // The Jacobians are not trivially zero: position depends on velocity and thrust, thrust on the action.
   const at::Tensor dz_dvz = ad.d_state.select(1, 2).select(1, 5);  // ~ dt, slightly less with drag
   CHECK(dz_dvz.min().item<double>() > 0.045);
@@ -107,16 +110,7 @@ TEST_CASE("one-step Jacobians match central finite differences in double precisi
 }
 
 TEST_CASE("Jacobians through an 8-step rollout match finite differences", "[sim][gradients]") {
-  QuadDynamics dyn(quiet_config());
-  std::mt19937_64 rng(4);
-  const int64_t n = 3;
-  const QuadParams params = make_params(dyn.config(), DomainRandomizationConfig{}, n, &rng, at::kDouble);
-  const at::Tensor x0 = random_states(n, 8);
-  const at::Tensor a0 = at::rand({n, 4}, at::kDouble) * 1.6 - 0.8;
-  const Jacobians ad = autograd_jacobians(dyn, params, x0, a0, 8);
-  const Jacobians fd = finite_difference_jacobians(dyn, params, x0, a0, 8, 1e-6);
-  CHECK(max_relative_error(ad.d_state, fd.d_state) < 1e-6);
-  CHECK(max_relative_error(ad.d_action, fd.d_action) < 1e-6);
+  const Jacobians ad = checked_jacobians(3, 4, 8, 8, 1e-6);
   // The first action's pitch rate moves x later on.
   CHECK(ad.d_action.select(1, 0).abs().max().item<double>() > 1e-3);
 }
