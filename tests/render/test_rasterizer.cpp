@@ -106,6 +106,16 @@ float max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
   return m;
 }
 
+
+// A square camera of `size` pixels, focal length `f`, principal point at the image centre (odd size: pixel
+// size / 2 is centred on the optical axis).
+PinholeCamera square_camera(int size, double f) {
+  PinholeCamera c;
+  c.width = c.height = size;
+  c.fx = c.fy = f;
+  c.cx = c.cy = size / 2.0;
+  return c;
+}
 }  // namespace
 
 TEST_CASE("rasterizer matches the brute-force oracle on random scenes", "[rasterizer]") {
@@ -141,10 +151,7 @@ TEST_CASE("one isotropic Gaussian on the optical axis: centre colour, depth and 
   cloud.add(Eigen::Vector3f(dist, 0, 0), Eigen::Vector3f::Constant(sigma), Eigen::Quaternionf::Identity(), opacity,
             Eigen::Vector3f(0.9f, 0.4f, 0.1f));
   // Odd size, principal point at the centre: pixel (32, 32) is centred on the axis.
-  PinholeCamera cam;
-  cam.width = cam.height = 65;
-  cam.fx = cam.fy = 60.0;
-  cam.cx = cam.cy = 32.5;
+  const PinholeCamera cam = square_camera(65, 60.0);
   const SplatRenderer renderer(cloud);
   const ImageBatch img = renderer.render(cam, {camera_looking_along_x()});
   const std::size_t centre = 32 * 65 + 32;
@@ -171,10 +178,7 @@ TEST_CASE("two overlapping Gaussians composite front to back", "[rasterizer]") {
             Eigen::Vector3f(0, 0, 1));
   cloud.add(Eigen::Vector3f(2, 0, 0), Eigen::Vector3f::Constant(0.25f), Eigen::Quaternionf::Identity(), 0.6f,
             Eigen::Vector3f(1, 0, 0));
-  PinholeCamera cam;
-  cam.width = cam.height = 33;
-  cam.fx = cam.fy = 30.0;
-  cam.cx = cam.cy = 16.5;
+  const PinholeCamera cam = square_camera(33, 30.0);
   const SplatRenderer renderer(cloud);
   const ImageBatch img = renderer.render(cam, {camera_looking_along_x()});
   const std::size_t c = 16 * 33 + 16;
@@ -198,10 +202,7 @@ TEST_CASE("SH degree 1 colour changes with the viewing direction", "[rasterizer]
   CHECK(eval_sh_color(1, cloud.sh_of(0), Eigen::Vector3f::UnitX()).x() == Approx(expected_plus));
   CHECK(eval_sh_color(1, cloud.sh_of(0), -Eigen::Vector3f::UnitX()).x() == Approx(expected_minus));
 
-  PinholeCamera cam;
-  cam.width = cam.height = 17;
-  cam.fx = cam.fy = 20.0;
-  cam.cx = cam.cy = 8.5;
+  const PinholeCamera cam = square_camera(17, 20.0);
   const SplatRenderer renderer(cloud);
   Eigen::Isometry3d from_minus_x = camera_looking_along_x(Eigen::Vector3d(-3, 0, 0));  // looks along +x
   Eigen::Isometry3d from_plus_x = from_minus_x;
