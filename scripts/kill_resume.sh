@@ -18,32 +18,28 @@ trap 'rm -rf "$tmp"' EXIT
 BIN="$tmp/gradnav"
 cp "$BIN_SRC" "$BIN"  # a private copy: a rebuild of the build tree during the run cannot swap it
 TASK=${GRADNAV_KILL_TASK:-hover}
-if [ "$TASK" = nav ]; then
-  cat > "$tmp/hover.yaml" <<'YAML'
-task: nav
+# The keys both tasks share; each task adds its own (the file keeps its old name for either task).
+cat > "$tmp/hover.yaml" <<'YAML'
 seed: 3
 num_threads: 1
-horizon: 8
 save_interval: 0
 actor: {units: [32, 32], lr: 2e-3}
 critic: {units: [32, 32], lr: 2e-3, iterations: 2, num_batch: 2}
 cenet: {encoder_units: [32], decoder_units: [32], latent: 4, lr: 1e-3}
-visual: {embedding: 8}
 optim: {lr_schedule: constant}
+YAML
+if [ "$TASK" = nav ]; then
+  cat >> "$tmp/hover.yaml" <<'YAML'
+task: nav
+horizon: 8
+visual: {embedding: 8}
 env: {num_envs: 4, episode_length: 20, num_threads: 1, seed: 5, render: {width: 32, height: 18},
       reference: {source: route}, start: {velocity_range: 0.3}}
 YAML
 else
-cat > "$tmp/hover.yaml" <<'YAML'
+  cat >> "$tmp/hover.yaml" <<'YAML'
 task: hover
-seed: 3
-num_threads: 1
 horizon: 16
-save_interval: 0
-actor: {units: [32, 32], lr: 2e-3}
-critic: {units: [32, 32], lr: 2e-3, iterations: 2, num_batch: 2}
-cenet: {encoder_units: [32], decoder_units: [32], latent: 4, lr: 1e-3}
-optim: {lr_schedule: constant}
 hover: {num_envs: 16, episode_length: 60, seed: 5}
 YAML
 fi
