@@ -143,32 +143,20 @@ QuadParams unpack_params(const at::Tensor& x) {
   if (x.dim() != 2 || x.size(1) != kParamsDim)
     throw Error("unpack_params: expected [N, " + std::to_string(kParamsDim) + "], got " + std::to_string(x.dim()) +
                 " dims");
-  QuadParams p;
-  p.mass = x.narrow(1, 0, 1);
-  p.max_thrust = x.narrow(1, 1, 1);
-  p.inertia = x.narrow(1, 2, 3);
-  p.kp = x.narrow(1, 5, 3);
-  p.kd = x.narrow(1, 8, 3);
-  p.drag_k = x.narrow(1, 11, 1);
-  p.beta_rate = x.narrow(1, 12, 1);
-  p.beta_thrust = x.narrow(1, 13, 1);
-  return p;
+  // The packed layout (quad_dynamics.h) as column blocks, in member order.
+  const std::vector<at::Tensor> c = x.split_with_sizes({1, 1, 3, 3, 3, 1, 1, 1}, 1);
+  return {c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]};
 }
 
 QuadState unpack_state(const at::Tensor& x) {
   if (x.dim() != 2 || (x.size(1) != kStateDim && x.size(1) != kStateInputDim))
     throw Error("unpack_state: expected [N, " + std::to_string(kStateDim) + "] or [N, " +
                 std::to_string(kStateInputDim) + "], got " + std::to_string(x.dim()) + " dims");
-  QuadState s;
-  s.p_W = x.narrow(1, 0, 3);
-  s.v_W = x.narrow(1, 3, 3);
-  s.q_WB = x.narrow(1, 6, 4);
-  s.omega_B = x.narrow(1, 10, 3);
-  s.alpha_B = x.narrow(1, 13, 3);
-  s.cmd_rate_B = x.narrow(1, 16, 3);
-  s.cmd_thrust = x.narrow(1, 19, 1);
-  s.a_W = x.size(1) == kStateDim ? x.narrow(1, 20, 3) : at::zeros({x.size(0), 3}, x.options());
-  return s;
+  // The packed layout (quad_dynamics.h) as column blocks, in member order; an input state has no a_W (zero).
+  const std::vector<at::Tensor> c = x.narrow(1, 0, kStateInputDim).split_with_sizes({3, 3, 4, 3, 3, 3, 1}, 1);
+  const at::Tensor a_W =
+      x.size(1) == kStateDim ? x.narrow(1, kStateInputDim, 3) : at::zeros({x.size(0), 3}, x.options());
+  return {c[0], c[1], c[2], c[3], c[4], c[5], c[6], a_W};
 }
 
 QuadState hover_state(const QuadParams& params, const at::Tensor& p_W, const at::Tensor& q_WB) {
