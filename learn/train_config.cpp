@@ -27,6 +27,11 @@ void rd(const yaml::Reader& r, const char* key, double* v, double lo, double hi)
 void ri(const yaml::Reader& r, const char* key, int* v, int lo, int hi) {
   if (r.has(key)) *v = r.child(key).as_int_in(lo, hi);
 }
+// The keys the actor and critic sections share: the hidden layer widths and the learning rate.
+void read_network(const yaml::Reader& r, std::vector<int64_t>* units, double* lr) {
+  if (r.has("units")) *units = read_units(r.child("units"));
+  rd(r, "lr", lr, 0.0, 1.0);
+}
 
 }  // namespace
 
@@ -55,15 +60,13 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   if (root.has("actor")) {
     const yaml::Reader r = root.child("actor");
     r.check_keys({"units", "lr", "log_std_init"});
-    if (r.has("units")) c.actor_units = read_units(r.child("units"));
-    rd(r, "lr", &c.actor_lr, 0.0, 1.0);
+    read_network(r, &c.actor_units, &c.actor_lr);
     rd(r, "log_std_init", &c.log_std_init, -20.0, 5.0);
   }
   if (root.has("critic")) {
     const yaml::Reader r = root.child("critic");
     r.check_keys({"units", "lr", "iterations", "num_batch", "target_alpha"});
-    if (r.has("units")) c.critic_units = read_units(r.child("units"));
-    rd(r, "lr", &c.critic_lr, 0.0, 1.0);
+    read_network(r, &c.critic_units, &c.critic_lr);
     ri(r, "iterations", &c.critic_iterations, 0, 10000);
     ri(r, "num_batch", &c.critic_batches, 1, 10000);
     rd(r, "target_alpha", &c.target_alpha, 0.0, 1.0);
