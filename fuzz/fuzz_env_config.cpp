@@ -3,11 +3,6 @@
 #include "fuzz/fuzz_common.h"
 #include "sim/nav_env_config.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  gradnav::fuzz::silence_std_streams();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   return gradnav::fuzz::run_reader(data, size, ".yaml",
                                    [](const std::string& path) { (void)gradnav::sim::NavEnvConfig::load(path); });

@@ -3,11 +3,6 @@
 #include "fuzz/fuzz_common.h"
 #include "learn/onnx_io.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  gradnav::fuzz::silence_std_streams();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   namespace onnx = gradnav::learn::onnx;
   return gradnav::fuzz::run_reader(data, size, ".onnx", [](const std::string& path) {

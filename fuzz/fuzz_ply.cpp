@@ -2,11 +2,6 @@
 #include "fuzz/fuzz_common.h"
 #include "render/splat_io.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  gradnav::fuzz::silence_std_streams();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   return gradnav::fuzz::run_reader(data, size, ".ply", [](const std::string& path) {
     gradnav::SplatReadReport report;

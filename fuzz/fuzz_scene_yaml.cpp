@@ -4,11 +4,6 @@
 #include "fuzz/fuzz_common.h"
 #include "render/scene.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  gradnav::fuzz::silence_std_streams();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   return gradnav::fuzz::run_reader(data, size, ".yaml", [](const std::string& path) {
     const gradnav::SceneSpec s = gradnav::SceneSpec::load(path);

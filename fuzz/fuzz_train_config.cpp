@@ -25,11 +25,6 @@ void check_same(const gradnav::learn::TrainConfig& a, const gradnav::learn::Trai
 
 }  // namespace
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  gradnav::fuzz::silence_std_streams();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   return gradnav::fuzz::run_reader(data, size, ".yaml", [&](const std::string& path) {
