@@ -24,23 +24,6 @@ cv::Mat to_bgr(const at::Tensor& rgb_hw3) {
   return bgr;
 }
 
-// A NavEnv the caller owns, as a TrainEnv.
-class NavEnvRef : public TrainEnv {
- public:
-  explicit NavEnvRef(sim::NavEnv& env) : env_(env) {}
-  int num_envs() const override { return env_.num_envs(); }
-  int64_t obs_dim() const override { return sim::kObsDim; }
-  int64_t privileged_dim() const override { return sim::kPrivilegedDim; }
-  sim::Observation reset() override { return env_.reset(); }
-  sim::StepResult step(const at::Tensor& action) override { return env_.step(action); }
-  void detach() override { env_.detach(); }
-  const sim::Observation& observation() const override { return env_.observation(); }
-  sim::NavEnv* nav() override { return &env_; }
-
- private:
-  sim::NavEnv& env_;
-};
-
 }  // namespace
 
 std::pair<double, double> wilson_interval(int k, int n) {
@@ -69,8 +52,8 @@ sim::NavEnvConfig eval_env_config(const TrainConfig& cfg, const EvalOptions& opt
 }
 
 EvalResult evaluate(const Agent& agent, sim::NavEnv& env, const EvalOptions& opt) {
-  NavEnvRef ref(env);
-  return evaluate(agent, ref, env.config().episode_length, opt);
+  NavEnvAdapter adapter(env);
+  return evaluate(agent, adapter, env.config().episode_length, opt);
 }
 
 EvalResult evaluate(const Agent& agent, TrainEnv& env, int episode_length, const EvalOptions& opt) {

@@ -67,7 +67,6 @@ PpoStats PpoTrainer::train_iteration() {
   RunningMeanStd rms_actor = ag.obs_rms;
   const torch::Tensor mc = rms_critic_->mean.clone(), vc = rms_critic_->var.clone();
   auto norm_c = [&](const torch::Tensor& x) { return cfg_.obs_rms ? RunningMeanStdImpl::normalize_with(x, mc, vc) : x; };
-  auto priv = [](const sim::Observation& o) { return o.privileged.to(torch::kFloat).nan_to_num(0.0, 1e3, -1e3); };
 
   std::vector<torch::Tensor> xa_buf, xc_buf, u_buf, lp_buf, v_buf, r_buf, d_buf, vae_h, vae_t;
   double reward_sum = 0.0;
@@ -79,7 +78,7 @@ PpoStats PpoTrainer::train_iteration() {
     for (int i = 0; i < T; ++i) {
       const torch::Tensor z = ag.sample_latent(hist_, gen_);
       const torch::Tensor xa = torch::cat({cur_.obs.to(torch::kFloat), z, e_cur_}, 1);
-      const torch::Tensor xc = torch::cat({priv(cur_), z}, 1);
+      const torch::Tensor xc = torch::cat({critic_state(cur_), z}, 1);
       const torch::Tensor xa_n = normalize_input(ep, xa), xc_n = norm_c(xc);
       const torch::Tensor mu = actor->mean(xa_n);
       const torch::Tensor u = mu + torch::exp(actor->log_std) * at::randn(mu.sizes(), gen_);
@@ -103,7 +102,7 @@ PpoStats PpoTrainer::train_iteration() {
       if (trunc_only.any().item<bool>()) {
         // A time-out is not a failure: bootstrap from the pre-reset state's value.
         const torch::Tensor v_final =
-            critic_->forward(norm_c(torch::cat({priv(res.final), ag.sample_latent(hist_final, gen_)}, 1)));
+            critic_->forward(norm_c(torch::cat({critic_state(res.final), ag.sample_latent(hist_final, gen_)}, 1)));
         r = r + gamma * torch::where(trunc_only, v_final, torch::zeros_like(v_final));
       }
       xa_buf.push_back(xa_n);
@@ -117,7 +116,7 @@ PpoStats PpoTrainer::train_iteration() {
 
       next_step(hist_final, f_next, e_next, res, done, any_done, a_f);
     }
-    v_last = critic_->forward(norm_c(torch::cat({priv(cur_), ag.sample_latent(hist_, gen_)}, 1)));
+    v_last = critic_->forward(norm_c(torch::cat({critic_state(cur_), ag.sample_latent(hist_, gen_)}, 1)));
   }
 
   // ---- GAE

@@ -52,7 +52,7 @@ EpochStats ShacTrainer::train_epoch() {
 
   for (int i = 0; i < T; ++i) {
     // s_t of the state the step started from (cur_ advances in next_step).
-    const torch::Tensor priv_t = cur_.privileged.to(torch::kFloat).nan_to_num(0.0, 1e3, -1e3);
+    const torch::Tensor priv_t = critic_state(cur_);
     const ActorStep s = actor_step(ep, &faults);
     const sim::StepResult& res = s.res;
     const torch::Tensor &r = s.r, &done = s.done, &a_f = s.a_f;
@@ -69,8 +69,7 @@ EpochStats ShacTrainer::train_epoch() {
     const torch::Tensor f_final = torch::cat({res.final.obs.detach().to(torch::kFloat), e_final.detach()}, 1);
     const torch::Tensor hist_final = Agent::push(hist_, f_final);
     const torch::Tensor z_final = ag.sample_latent(hist_final, gen_);
-    const torch::Tensor xc_final =
-        torch::cat({res.final.privileged.to(torch::kFloat).nan_to_num(0.0, 1e3, -1e3), z_final}, 1);
+    const torch::Tensor xc_final = torch::cat({critic_state(res.final), z_final}, 1);
     torch::Tensor v_next = target_critic_->forward(norm_c(xc_final));
     v_next = torch::where(res.terminated, torch::zeros_like(v_next), v_next);
 

@@ -32,10 +32,11 @@ class TrainEnv {
 };
 
 // sim::NavEnv as a TrainEnv, with its state save/restore (NavEnv::save_state), so a resumed navigation run
-// continues bit-identically.
+// continues bit-identically. Owns the env, or (the second constructor) uses one the caller owns and keeps alive.
 class NavEnvAdapter : public TrainEnv {
  public:
-  explicit NavEnvAdapter(std::unique_ptr<sim::NavEnv> env) : env_(std::move(env)) {}
+  explicit NavEnvAdapter(std::unique_ptr<sim::NavEnv> env) : owned_(std::move(env)), env_(owned_.get()) {}
+  explicit NavEnvAdapter(sim::NavEnv& env) : env_(&env) {}
   int num_envs() const override { return env_->num_envs(); }
   int64_t obs_dim() const override { return sim::kObsDim; }
   int64_t privileged_dim() const override { return sim::kPrivilegedDim; }
@@ -45,10 +46,11 @@ class NavEnvAdapter : public TrainEnv {
   const sim::Observation& observation() const override { return env_->observation(); }
   std::vector<at::Tensor> state_tensors() const override { return env_->save_state(); }
   bool load_state_tensors(const std::vector<at::Tensor>& t) override { return env_->load_state(t); }
-  sim::NavEnv* nav() override { return env_.get(); }
+  sim::NavEnv* nav() override { return env_; }
 
  private:
-  std::unique_ptr<sim::NavEnv> env_;
+  std::unique_ptr<sim::NavEnv> owned_;
+  sim::NavEnv* env_;
 };
 
 }  // namespace gradnav::learn

@@ -217,6 +217,10 @@ void TrainerBase::apply_lr() {
   for (const RegisteredOptimizer& o : optimizers_) set_lr(*o.opt, lr_now(o.lr0));
 }
 
+torch::Tensor TrainerBase::critic_state(const sim::Observation& o) {
+  return o.privileged.to(torch::kFloat).nan_to_num(0.0, 1e3, -1e3);
+}
+
 sim::StepResult TrainerBase::env_step(const torch::Tensor& a_f) {
   sim::StepResult res = env_->step(a_f);
   res.next = agent_->inputs().view(res.next);

@@ -178,6 +178,8 @@ class TrainerBase : public Trainer {
   void begin_rollout(double* encoder_s);
   void apply_lr();
   double lr_now(double lr0) const;  // the schedule's rate for this epoch
+  // The critic's s_t [N, privileged] float, NaN/Inf of a diverged env clamped (it is reset by the env anyway).
+  static torch::Tensor critic_state(const sim::Observation& o);
   // env.step(a_f) with the policy's view of the observations.
   sim::StepResult env_step(const torch::Tensor& a_f);
   // One step of the stochastic actor from the carried state: z ~ CENet(H_t), a = tanh(mu + sigma eps) on the
