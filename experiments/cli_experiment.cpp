@@ -1,18 +1,19 @@
 // gradnav experiment algorithms: the paper's training-efficiency benchmark (Sec. IV-A, algorithm-benchmark figure).
-// Trains GRaD-Nav (learn/shac.h), BPTT (learn/bptt.h) and PPO (learn/ppo.h) under the same sample budget (env steps)
-// and writes <out>/metrics.csv, reward_vs_steps.png, reward_vs_time.png, table.md, table.csv, eval.csv (deterministic
-// evaluation of each final policy) and the configs used.
+// Trains GRaD-Nav (learn/shac.h), BPTT (learn/bptt.h) and PPO (learn/ppo.h) under the same sample budget (env steps),
+// each once per training seed (--seeds, default 1,2), and writes <out>/table.md, table.csv, levels.csv,
+// reward_vs_steps.png, reward_vs_time.png, configs/ and runs/<algorithm>_seed<k>/ (the run folder of `gradnav
+// train`: metrics.csv, checkpoints, summary.yaml, eval/). Resumable and shardable as every experiment program
+// (experiments/exp_common.h): the same command again skips finished trainings and continues an interrupted one.
 //   --budget small (default): the navigation task on --scene (long_traj_mid) with the CPU-sized default config
-//            (experiments/configs/default.yaml: 32 envs, 64x36 images, the paper's networks) for all three; BPTT
-//            with the full-episode horizon (600 steps, the paper's BPTT column), PPO with the paper's PPO keys
-//            (clip 0.1, GAE lambda 0.95, entropy 1e-3; learn/ppo.h defaults) and the simulator's gradients off;
-//            1.5e5 env steps each - about 25 minutes on the idle 2-core CPU.
-//   --budget small --task hover: the state-only hover task (learn/hover_env.h, no rendering), 2e5 steps each
-//            (~11 minutes).
+//            (experiments/configs/default.yaml: 32 envs, 64x36 images, the paper's networks, validation) for all
+//            three; 6.1e5 env steps each (the default training's 600 x 32 x 32), BPTT with the full-episode horizon
+//            (600 steps, the paper's BPTT column), PPO with learn/ppo.h's defaults (the paper's PPO keys).
+//   --budget small --task hover: the state-only hover task (learn/hover_env.h, no rendering), 2e5 steps each.
+//   --budget tiny: the CI smoke test (64 env steps, 4 envs, horizon 8).
 //   --budget paper: the navigation task with the paper's table (experiments/configs/paper.yaml, bptt.yaml,
 //            ppo.yaml) and 1e7 env steps per algorithm (the paper's PPO budget) - GPU-scale, not for this machine.
 // Reward levels for the table: fractions of the way from the lowest first reading to the best final mean return of
-// any algorithm (mean return = mean over the last 100 finished training episodes).
+// any training (mean return = mean over the last 100 finished training episodes).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -32,7 +33,9 @@
 #include "core/error.h"
 #include "experiments/cli_learn_util.h"
 #include "experiments/commands.h"
+#include "experiments/exp_common.h"
 #include "experiments/experiment_programs.h"
+#include "experiments/run_lib.h"
 #include "learn/bptt.h"
 #include "learn/evaluate.h"
 #include "learn/hover_env.h"
@@ -93,27 +96,19 @@ const AlgoSpec kAlgoSpecs[] = {
      "experiments/configs/ppo.yaml"},
 };
 
+// One training: an algorithm with one training seed, its run folder and what the table reads of it.
 struct Algo {
   std::string key, label;
   cv::Scalar color;
-  std::string config_text, config_file;
+  int seed = 1;
+  std::string config_text, config_file, dir;
   std::vector<Row> rows;
   int64_t per_update = 0;
-  int envs = 0, horizon = 0;
+  int envs = 0, horizon = 0, updates = 0;
   int eval_success = 0, eval_n = 0;
   double eval_return = 0;
+  std::string per_seed;
 };
-
-// The paper's evaluation protocol (learn/evaluate.h) on eval.num_envs envs of each of eval.seeds: one episode each.
-void evaluate_algorithm(const TrainConfig& cfg, Algo& algo, const learn::Agent& agent) {
-  learn::EvalOptions eo;
-  eo.frames = false;
-  eo.num_threads = cfg.num_threads;
-  const learn::EvalResult r = learn::evaluate_seeds(agent, cfg, eo);
-  algo.eval_success = r.k;
-  algo.eval_n = r.n;
-  algo.eval_return = r.reward_mean;
-}
 
 std::string fmt_g(double v) {
   if (!std::isfinite(v)) return "--";
@@ -162,17 +157,18 @@ void plot(const std::string& path, const std::string& title, const std::string& 
   for (double lv : levels)
     if (lv > y0 && lv < y1)
       for (int x = L; x < W - R; x += 8) cv::line(img, {x, Y(lv)}, {x + 4, Y(lv)}, cv::Scalar(150, 150, 150));
+  const int first_seed = algos.empty() ? 1 : algos.front().seed;  // later training seeds: thinner lines
   for (const Algo& a : algos) {
     cv::Point prev(-1, -1);
     for (const Row& r : a.rows) {
       if (!std::isfinite(r.ret)) continue;
       const cv::Point p(X(by_time ? r.wall : double(r.steps)), Y(r.ret));
-      if (prev.x >= 0) cv::line(img, prev, p, a.color, 2, cv::LINE_AA);
+      if (prev.x >= 0) cv::line(img, prev, p, a.color, a.seed == first_seed ? 2 : 1, cv::LINE_AA);
       prev = p;
     }
   }
   // Legend in a box at the lower right (curves rise towards the upper right).
-  const int lw = 185, lh = 22 * int(algos.size()) + 8, lx = W - R - lw - 8, ly = H - B - lh - 8;
+  const int lw = 260, lh = 22 * int(algos.size()) + 8, lx = W - R - lw - 8, ly = H - B - lh - 8;
   cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + lw, ly + lh), cv::Scalar(255, 255, 255), cv::FILLED);
   cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + lw, ly + lh), cv::Scalar(120, 120, 120));
   int legend_y = ly + 20;
@@ -187,166 +183,171 @@ void plot(const std::string& path, const std::string& title, const std::string& 
   cv::imwrite(path, img);
 }
 
+// The rows of a run's metrics.csv (learn/train_loop.h kMetricsCsvHeader): epoch, mean return, success rate,
+// step reward, episodes and the epoch's seconds, with the env steps and training time so far.
+std::vector<Row> read_rows(const std::string& csv, int64_t per_update) {
+  std::ifstream f(csv);
+  if (!f) throw Error(csv + ": cannot be read");
+  std::string line;
+  std::getline(f, line);
+  std::vector<Row> rows;
+  double wall = 0;
+  while (std::getline(f, line)) {
+    std::vector<std::string> v;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) v.push_back(c);
+    if (v.size() < 15) throw Error(csv + ": a row with " + std::to_string(v.size()) + " columns");
+    auto num = [](const std::string& t) {
+      return t == "nan" || t == "-nan" ? std::numeric_limits<double>::quiet_NaN() : std::atof(t.c_str());
+    };
+    Row r;
+    r.iteration = std::atoi(v[0].c_str());
+    r.steps = int64_t(r.iteration) * per_update;
+    r.ret = num(v[1]);
+    r.success = num(v[3]);
+    r.episodes = std::atoi(v[4].c_str());
+    r.step_reward = num(v[5]);
+    wall += num(v[14]);
+    r.wall = wall;
+    rows.push_back(r);
+  }
+  return rows;
+}
+
 void register_algorithms(CLI::App& parent) {
   struct Args {
-    std::string budget = "small", scene = "long_traj_mid", task, out, only = "shac,bptt,ppo";
+    std::string budget = "small", scene = "long_traj_mid", task, out, only = "shac,bptt,ppo", seeds = "1,2";
     double samples = 0;
     std::string configs[std::size(kAlgoSpecs)];  // --<key>-config of kAlgoSpecs[i]
-    bool replot = false;
+    ExperimentArgs shards;                      // --shard, --collect, -q
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = parent.add_subcommand(
       "algorithms", "GRaD-Nav vs BPTT vs PPO under one sample budget (paper Sec. IV-A): curves and a table");
   cmd->add_option("--budget", a->budget,
-                  "small (nav on --scene, CPU default config, 1.5e5 steps each, 47 min measured at load ~5; --task hover: 2e5, ~11 min) | "
-                  "paper (nav, paper configs, 1e7 steps)")
-      ->check(CLI::IsMember({"small", "paper"}));
+                  "small (nav on --scene with experiments/configs/default.yaml, 6.1e5 env steps each = the default "
+                  "training; --task hover: 2e5) | tiny (CI smoke test) | paper (nav, paper configs, 1e7 steps)")
+      ->check(CLI::IsMember({"tiny", "small", "paper"}));
   cmd->add_option("--scene", a->scene, "Navigation scene (task nav)");
   cmd->add_option("--task", a->task, "nav (default) | hover (state only, no rendering)")
       ->check(CLI::IsMember({"hover", "nav"}));
-  cmd->add_option("--samples", a->samples, "Env steps per algorithm (overrides the budget's)");
+  cmd->add_option("--samples", a->samples, "Env steps per training (overrides the budget's)");
   cmd->add_option("--only", a->only, "Comma-separated subset of shac,bptt,ppo");
+  cmd->add_option("--seeds", a->seeds, "Training seeds, each algorithm trained once per seed (default 1,2)");
   for (std::size_t i = 0; i < std::size(kAlgoSpecs); ++i)
     cmd->add_option(std::string("--") + kAlgoSpecs[i].key + "-config", a->configs[i],
                     std::string(kAlgoSpecs[i].config_name) + " config YAML (default: the budget's)");
-  cmd->add_option("-o,--out", a->out, "Run folder (default results/algorithms/<budget>_<task>)");
-  cmd->add_flag("--replot", a->replot, "No training: redraw the figures and tables from <out>/metrics.csv, eval.csv");
+  cmd->add_option("-o,--out", a->out, "Results folder (default results/algorithms/<budget>_<task>)");
+  cmd->add_flag("-q,--quiet", a->shards.quiet, "No per-epoch progress lines");
+  add_shard_options(cmd, a->shards);
+  cmd->parse_complete_callback([a] { a->shards.started_s = steady_seconds(); });
   cmd->callback([a] {
-    const bool small = a->budget == "small";
+    const ExperimentArgs& ea = a->shards;
+    const bool paper = a->budget == "paper", tiny = a->budget == "tiny";
     const std::string task = a->task.empty() ? "nav" : a->task;
-    const double samples = a->samples > 0 ? a->samples : (!small ? 1e7 : task == "nav" ? 1.5e5 : 2e5);
+    const double samples = a->samples > 0 ? a->samples
+                           : paper        ? 1e7
+                           : tiny         ? 64
+                           : task == "nav" ? 32.0 * 32 * 600
+                                           : 2e5;
     // The small nav budget: one CPU-sized config for all three, only the algorithm's own keys differ.
     const std::string small_nav = "experiments/configs/default.yaml";
     const std::string out = a->out.empty() ? "results/algorithms/" + a->budget + "_" + task : a->out;
-    fs::create_directories(out);
+    const std::vector<std::uint64_t> seeds = parse_seeds("--seeds", a->seeds);
+    fs::create_directories(out + "/configs");
+
+    // Compose (and so check) every config before the first training starts.
     std::vector<Algo> algos;
     for (std::size_t i = 0; i < std::size(kAlgoSpecs); ++i) {
       const AlgoSpec& spec = kAlgoSpecs[i];
-      if (("," + a->only + ",").find(std::string(",") + spec.key + ",") == std::string::npos) continue;
-      Algo al;
-      al.key = spec.key, al.label = spec.label, al.color = spec.color;
+      if (!in_list(a->only, spec.key)) continue;
       const std::string& file = a->configs[i];
-      const std::string f = !file.empty() ? file : !small ? spec.paper_file : task == "nav" ? small_nav : "";
-      if (f.empty()) {
-        al.config_text = kSmallCommon + std::string(spec.small_keys);
-        al.config_file = out + "/config_" + al.key + ".yaml";
-      } else {
-        al.config_text = read_text(f);
-        al.config_file = f;
+      const std::string f = !file.empty() ? file : paper ? spec.paper_file : task == "nav" ? small_nav : "";
+      const std::string base_text = f.empty() ? kSmallCommon + std::string(spec.small_keys) : read_text(f);
+      const std::string base_path = f.empty() ? out + "/configs/base_" + spec.key + ".yaml" : f;
+      if (f.empty()) write_text_atomic(base_path, base_text);
+      const learn::PpoConfig base = learn::PpoConfig::parse(base_text, base_path);
+      if (base.train.task != task)
+        throw Error(base_path + ": task is '" + base.train.task + "', the run uses '" + task + "'");
+      if (spec.key == std::string("shac") && base_text.find("\nppo:") != std::string::npos)
+        throw Error(base_path + ": a ppo section in a GRaD-Nav config");
+      std::vector<std::string> ov;
+      if (tiny) ov.push_back(kTinyOverrides);
+      int horizon = tiny ? 8 : base.train.horizon;
+      const int episode = tiny ? 40 : base.train.env.episode_length;
+      if (!paper && task == "nav" && spec.key == std::string("bptt") && f == small_nav) {
+        horizon = episode;  // critic-free, the whole episode (paper BPTT column)
+        ov.push_back("{horizon: " + std::to_string(horizon) + "}");
       }
-      algos.push_back(al);
+      const int envs = task == "hover" ? base.train.hover.num_envs : tiny ? 4 : base.train.env.num_envs;
+      const int64_t per_update = int64_t(envs) * horizon;
+      const int updates = std::max<int>(1, int(std::ceil(samples / double(per_update))));
+      ov.push_back("{max_epochs: " + std::to_string(updates) + "}");
+      if (task == "nav") ov.push_back("{env: {scene: '" + a->scene + "'}}");
+      for (const std::uint64_t seed : seeds) {
+        Algo al;
+        al.key = spec.key, al.color = spec.color, al.seed = int(seed);
+        al.label = std::string(spec.label) + (seeds.size() > 1 ? ", seed " + std::to_string(seed) : "");
+        std::vector<std::string> ovs = ov;
+        const std::string sd = std::to_string(seed);
+        ovs.push_back(task == "nav" ? "{seed: " + sd + ", env: {seed: " + sd + "}}"
+                                    : "{seed: " + sd + ", hover: {seed: " + sd + "}}");
+        const std::string name = al.key + "_seed" + sd;
+        al.config_text = compose_text(base_text, base_path, ovs, "gradnav experiment algorithms, " + name);
+        const learn::PpoConfig pc = learn::PpoConfig::parse(al.config_text, base_path);  // checked now
+        al.config_file = out + "/configs/" + name + ".yaml";
+        write_text_atomic(al.config_file, al.config_text);
+        al.dir = out + "/runs/" + name;
+        al.envs = envs, al.horizon = pc.train.horizon, al.per_update = per_update, al.updates = pc.train.max_epochs;
+        algos.push_back(al);
+      }
     }
-    if (algos.empty()) throw Error("--only '" + a->only + "': expected a subset of shac,bptt,ppo");
+    if (algos.empty()) fail_only(a->only, "shac,bptt,ppo");
+    std::printf("algorithms: %zu trainings (%s x %zu training seeds), %s env steps each, budget %s -> %s\n",
+                algos.size(), a->only.c_str(), seeds.size(), fmt_steps(samples).c_str(), a->budget.c_str(),
+                out.c_str());
 
-    std::ofstream csv;
-    if (!a->replot) {
-      csv.open(out + "/metrics.csv");
-      csv << "algorithm,iteration,env_steps,wall_s,mean_return,success_rate,mean_step_reward,episodes\n";
-    }
-    for (Algo& al : algos) {
-      learn::PpoConfig pc = learn::PpoConfig::parse(al.config_text, al.config_file);
-      TrainConfig& cfg = pc.train;
-      if (cfg.task != task) throw Error(al.config_file + ": task is '" + cfg.task + "', the run uses '" + task + "'");
-      if (task == "nav") cfg.env.scene = a->scene;
-      std::string adjusted;  // what the experiment changed in a shared config, recorded with it
-      if (small && task == "nav" && al.config_file == small_nav && al.key == "bptt") {
-        cfg.horizon = cfg.env.episode_length;  // critic-free, the whole episode (paper BPTT column)
-        adjusted = "horizon: " + std::to_string(cfg.horizon) + " (BPTT: full episode)\n";
-      }
-      al.envs = cfg.task == "hover" ? cfg.hover.num_envs : cfg.env.num_envs;
-      al.horizon = cfg.horizon;
-      al.per_update = int64_t(al.envs) * al.horizon;
-      cfg.max_epochs = std::max<int>(1, int(std::ceil(samples / double(al.per_update))));
-      if (a->replot) continue;
-      std::string note = "\n# experiment: max_epochs: " + std::to_string(cfg.max_epochs) + "\n";
-      if (!adjusted.empty()) note += "# experiment: " + adjusted;
-      write_text_atomic(out + "/config_" + al.key + ".yaml", al.config_text + note);
-      std::unique_ptr<learn::TrainEnv> env = make_env(cfg);
-      std::unique_ptr<learn::Trainer> trainer;
-      if (al.key == "shac") {
-        if (al.config_text.find("ppo:") != std::string::npos) throw Error(al.config_file + ": a ppo section in a GRaD-Nav config");
-        trainer = std::make_unique<learn::ShacTrainer>(cfg, *env);
-      } else if (al.key == "bptt") {
-        trainer = std::make_unique<learn::BpttTrainer>(cfg, *env);
+    for (std::size_t i = 0; i < algos.size(); ++i) {
+      Algo& al = algos[i];
+      print_overall(int(i), int(algos.size()), "next: " + al.label, ea.elapsed_s());
+      const learn::PpoConfig pc = learn::PpoConfig::parse(al.config_text, al.config_file);
+      TrainOptions topt;
+      topt.quiet = ea.quiet;
+      topt.label = "[" + std::to_string(i + 1) + "/" + std::to_string(algos.size()) + " " + al.key + "]";
+      topt.make_trainer = [pc, key = al.key](const TrainConfig& cfg,
+                                             learn::TrainEnv& env) -> std::unique_ptr<learn::Trainer> {
+        if (key == "bptt") return std::make_unique<learn::BpttTrainer>(cfg, env);
+        if (key == "ppo") return std::make_unique<learn::PpoTrainer>(pc, env);
+        return std::make_unique<learn::ShacTrainer>(cfg, env);
+      };
+      TrainSummary ts;
+      if (!train_or_collect(ea, i, pc.train, al.config_text, al.dir, topt, &ts)) continue;  // --shard
+      al.rows = read_rows(ts.metrics_csv, al.per_update);
+      if (al.rows.empty()) throw Error(ts.metrics_csv + ": no rows");
+      if (task != "nav") {
+        // The hover task's protocol (learn/evaluate.h) on the trained weights.
+        learn::EvalOptions eo;
+        eo.frames = false;
+        std::unique_ptr<learn::TrainEnv> env = make_env(pc.train);
+        const std::unique_ptr<learn::Trainer> tr = topt.make_trainer(pc.train, *env);
+        tr->load(ts.final_checkpoint);
+        const learn::EvalResult r = learn::evaluate_seeds(tr->agent(), pc.train, eo);
+        al.eval_success = r.k, al.eval_n = r.n, al.eval_return = r.reward_mean, al.per_seed = per_seed_line(r);
       } else {
-        trainer = std::make_unique<learn::PpoTrainer>(pc, *env);
+        const std::string ckpt = !ts.best_val_checkpoint.empty() ? ts.best_val_checkpoint : ts.final_checkpoint;
+        EvalOptions eo;
+        LoadedPolicy lp = load_policy(ckpt, "", eo);
+        const EvalResult r = lp.evaluate(eo);
+        write_eval_report(al.dir + "/eval", r, lp.nav(), ckpt, ts.metrics_csv, !tiny);
+        al.eval_success = r.k, al.eval_n = r.n, al.eval_return = r.reward_mean, al.per_seed = per_seed_line(r);
       }
-      std::printf("%s: %d envs x horizon %d = %lld env steps per update, %d updates\n", al.label.c_str(), al.envs,
-                  al.horizon, (long long)al.per_update, cfg.max_epochs);
+      std::printf("  %s: final mean return %.1f, evaluation %d/%d (seeds %s), return %.1f\n", al.label.c_str(),
+                  al.rows.back().ret, al.eval_success, al.eval_n, al.per_seed.c_str(), al.eval_return);
       std::fflush(stdout);
-      double wall = 0;
-      for (int it = 1; it <= cfg.max_epochs; ++it) {
-        const EpochStats st = trainer->train_epoch();
-        wall += st.seconds;
-        Row r;
-        r.iteration = it;
-        r.steps = int64_t(it) * al.per_update;
-        r.wall = wall;
-        r.ret = st.mean_return;
-        r.success = st.success_rate;
-        r.step_reward = st.mean_step_reward;
-        r.episodes = st.episodes;
-        al.rows.push_back(r);
-        char b[256];
-        std::snprintf(b, sizeof b, "%s,%d,%lld,%.3f,%.6g,%.4g,%.6g,%d\n", al.key.c_str(), it, (long long)r.steps, wall,
-                      r.ret, r.success, r.step_reward, r.episodes);
-        csv << b;
-        csv.flush();
-        if (it % std::max(1, cfg.max_epochs / 10) == 0 || it == cfg.max_epochs)
-          std::printf("  %s %d/%d | %s steps | %.0f s | mean return %.1f | success %.2f\n", al.key.c_str(), it,
-                      cfg.max_epochs, fmt_steps(double(r.steps)).c_str(), wall, r.ret, r.success),
-              std::fflush(stdout);
-      }
-      evaluate_algorithm(cfg, al, trainer->agent());
-      std::printf("  %s: deterministic evaluation success %d/%d, return %.1f\n", al.key.c_str(), al.eval_success,
-                  al.eval_n, al.eval_return);
-      std::ofstream ev(out + "/eval.csv", al.key == algos.front().key ? std::ios::trunc : std::ios::app);
-      if (al.key == algos.front().key) ev << "algorithm,success,envs,mean_return\n";
-      ev << al.key << "," << al.eval_success << "," << al.eval_n << "," << al.eval_return << "\n";
     }
-    if (a->replot) {
-      auto split = [](const std::string& line) {
-        std::vector<std::string> v;
-        std::stringstream ss(line);
-        std::string c;
-        while (std::getline(ss, c, ',')) v.push_back(c);
-        return v;
-      };
-      auto find = [&](const std::string& key) -> Algo* {
-        for (Algo& al : algos)
-          if (al.key == key) return &al;
-        return nullptr;
-      };
-      std::ifstream m(out + "/metrics.csv"), e(out + "/eval.csv");
-      if (!m || !e) throw Error(out + ": --replot needs metrics.csv and eval.csv from a finished run");
-      std::string line;
-      std::getline(m, line);
-      while (std::getline(m, line)) {
-        const std::vector<std::string> v = split(line);
-        Algo* al = v.size() >= 8 ? find(v[0]) : nullptr;
-        if (!al) continue;
-        Row r;
-        r.iteration = std::atoi(v[1].c_str());
-        r.steps = std::atoll(v[2].c_str());
-        r.wall = std::atof(v[3].c_str());
-        r.ret = v[4] == "nan" || v[4] == "-nan" ? std::numeric_limits<double>::quiet_NaN() : std::atof(v[4].c_str());
-        r.success = std::atof(v[5].c_str());
-        r.step_reward = std::atof(v[6].c_str());
-        r.episodes = std::atoi(v[7].c_str());
-        al->rows.push_back(r);
-      }
-      std::getline(e, line);
-      while (std::getline(e, line)) {
-        const std::vector<std::string> v = split(line);
-        if (Algo* al = v.size() >= 4 ? find(v[0]) : nullptr) {
-          al->eval_success = std::atoi(v[1].c_str());
-          al->eval_n = std::atoi(v[2].c_str());
-          al->eval_return = std::atof(v[3].c_str());
-        }
-      }
-      for (const Algo& al : algos)
-        if (al.rows.empty()) throw Error(out + "/metrics.csv: no rows for " + al.key);
-    }
+    print_overall(int(algos.size()), int(algos.size()), "done", ea.elapsed_s());
+    if (shard_only(ea)) return;  // the tables come from --collect
 
     // ---- reward levels: fractions between the lowest first reading and the best final return
     double lo = 1e300, hi = -1e300;
@@ -370,59 +371,73 @@ void register_algorithms(CLI::App& parent) {
           return;
         }
     };
-    std::ostringstream md, tc;
-    char b[512];
-    md << "# Training efficiency: GRaD-Nav vs BPTT vs PPO\n\n";
-    std::snprintf(b, sizeof b,
-                  "Budget `%s`, task `%s`%s, %s env steps per algorithm. Command: `gradnav experiment algorithms "
-                  "--budget %s%s`.\n\n",
-                  a->budget.c_str(), task.c_str(), task == "nav" ? (" on " + a->scene).c_str() : " (state only, no rendering)",
-                  fmt_steps(samples).c_str(), a->budget.c_str(),
-                  ((a->task.empty() ? std::string() : " --task " + task) +
-                   (a->samples > 0 ? " --samples " + fmt_g(a->samples) : std::string()))
-                      .c_str());
-    md << b;
-    md << "The algorithms train one after another, each from scratch with the same networks (actor/critic "
-          "512-256-128, CENet), seeds and environment; training time is wall-clock time of the updates (evaluation "
-          "excluded). Eval: deterministic policy, one episode per env, eval.num_envs envs on each of eval.seeds.\n\n";
-    md << "| algorithm | envs x horizon | updates | env steps | training time (s) | final mean return | "
-          "eval success | eval return |\n|---|---|---|---|---|---|---|---|\n";
+    std::string command = "gradnav experiment algorithms --budget " + a->budget;
+    if (!a->task.empty()) command += " --task " + task;
+    if (a->samples > 0) command += " --samples " + fmt_g(a->samples);
+    if (a->seeds != "1,2") command += " --seeds " + a->seeds;
+    if (task == "nav" && a->scene != "long_traj_mid") command += " --scene " + a->scene;
+    if (a->only != "shac,bptt,ppo") command += " --only " + a->only;
+    Table t, csv, lv;
+    t.header = {"algorithm", "envs x horizon", "updates", "env steps", "training time (s)", "final mean return",
+                "success (95 % interval)", "per evaluation seed", "eval return"};
+    csv.header = {"algorithm", "training_seed", "envs", "horizon", "updates", "env_steps", "train_seconds",
+                  "final_return", "success", "drones", "ci_low", "ci_high", "per_seed", "eval_return", "run"};
+    lv.header = {"level", "reward"};
+    for (const Algo& al : algos) lv.header.insert(lv.header.end(), {al.label + " steps", al.label + " time (s)"});
     for (const Algo& al : algos) {
       const Row& last = al.rows.back();
-      std::snprintf(b, sizeof b, "| %s | %d x %d | %d | %s | %.1f | %.1f | %d/%d | %.1f |\n", al.label.c_str(),
-                    al.envs, al.horizon, last.iteration, fmt_steps(double(last.steps)).c_str(), last.wall, last.ret,
-                    al.eval_success, al.eval_n, al.eval_return);
-      md << b;
+      const auto [clo, chi] = learn::wilson_interval(al.eval_success, al.eval_n);
+      t.rows.push_back({al.label, std::to_string(al.envs) + " x " + std::to_string(al.horizon),
+                        std::to_string(last.iteration), fmt_steps(double(last.steps)), fmt_fixed(last.wall, 0),
+                        fmt_fixed(last.ret),
+                        std::to_string(al.eval_success) + "/" + std::to_string(al.eval_n) + " (" + fmt_fixed(clo, 2) +
+                            "-" + fmt_fixed(chi, 2) + ")",
+                        al.per_seed, fmt_fixed(al.eval_return)});
+      csv.rows.push_back({al.key, std::to_string(al.seed), std::to_string(al.envs), std::to_string(al.horizon),
+                          std::to_string(last.iteration), std::to_string(last.steps), fmt_fixed(last.wall, 1),
+                          fmt_g(last.ret), std::to_string(al.eval_success), std::to_string(al.eval_n),
+                          fmt_fixed(clo, 3), fmt_fixed(chi, 3), al.per_seed, fmt_g(al.eval_return),
+                          fs::relative(al.dir, out).string()});
     }
-    md << "\nEnv steps and training time to first reach a reward level (mean return over the last 100 training "
-          "episodes; levels are fractions of the way from the lowest first reading, "
-       << fmt_g(lo) << ", to the best final return, " << fmt_g(hi) << "):\n\n| level | reward |";
-    tc << "level_fraction,level_reward,algorithm,env_steps,wall_s,final_return,eval_success,eval_envs\n";
-    for (const Algo& al : algos) md << " " << al.label << " steps | " << al.label << " time (s) |";
-    md << "\n|---|---|";
-    for (std::size_t k = 0; k < algos.size(); ++k) md << "---|---|";
-    md << "\n";
     for (std::size_t l = 0; l < levels.size(); ++l) {
-      std::snprintf(b, sizeof b, "| %.0f%% | %.1f |", 100 * fracs[l], levels[l]);
-      md << b;
+      char b[64];
+      std::snprintf(b, sizeof b, "%.0f%%", 100 * fracs[l]);
+      std::vector<std::string> row{b, fmt_fixed(levels[l])};
       for (const Algo& al : algos) {
-        double s, w;
-        reach(al, levels[l], &s, &w);
-        md << " " << fmt_steps(s) << " | " << (std::isfinite(w) ? fmt_g(w) : "--") << " |";
-        std::snprintf(b, sizeof b, "%.2f,%.4g,%s,%.0f,%.3f,%.4g,%d,%d\n", fracs[l], levels[l], al.key.c_str(), s, w,
-                      al.rows.back().ret, al.eval_success, al.eval_n);
-        tc << b;
+        double st, w;
+        reach(al, levels[l], &st, &w);
+        row.push_back(fmt_steps(st));
+        row.push_back(std::isfinite(w) ? fmt_fixed(w, 0) : "--");
       }
-      md << "\n";
+      lv.rows.push_back(row);
     }
+    std::ostringstream md;
+    md << "# Training efficiency: GRaD-Nav vs BPTT vs PPO\n\n"
+       << "Budget `" << a->budget << "`, task `" << task << "`"
+       << (task == "nav" ? " on " + a->scene : std::string(" (state only, no rendering)")) << ", "
+       << fmt_steps(samples) << " env steps per training, training seeds " << a->seeds << ". Command: `" << command
+       << "` (" << fmt_duration(ea.elapsed_s()) << " for this call).\n\n"
+       << "Each algorithm trains from scratch once per training seed with the same networks (actor/critic 512-256-128, "
+          "CENet) and environment; training time is the wall-clock time of the updates (validation and evaluation "
+          "excluded). Success: the deterministic policy"
+       << (task == "nav" ? " (checkpoints/best_val.pt where validation ran, else final.pt)" : "")
+       << ", one episode per drone, eval.num_envs drones on each evaluation seed, pooled.\n\n"
+       << t.markdown()
+       << "\nEnv steps and training time to first reach a reward level (mean return over the last 100 training "
+          "episodes; levels are fractions of the way from the lowest first reading, "
+       << fmt_g(lo) << ", to the best final return, " << fmt_g(hi) << "):\n\n"
+       << lv.markdown()
+       << "\nPer training: `runs/<algorithm>_seed<k>/` (config.yaml, metrics.csv, checkpoints, summary.yaml, "
+          "eval/). The same command again reads finished trainings back and continues an interrupted one.\n";
     write_text_atomic(out + "/table.md", md.str());
-    write_text_atomic(out + "/table.csv", tc.str());
+    write_text_atomic(out + "/table.csv", csv.csv());
+    write_text_atomic(out + "/levels.csv", lv.csv());
     const std::string what = task == "nav" ? "navigation, " + a->scene : std::string("hover task (state only)");
     plot(out + "/reward_vs_steps.png", "Reward vs env steps: " + what, "env steps", algos, false, levels);
     plot(out + "/reward_vs_time.png", "Reward vs wall-clock training time: " + what, "training time (s)", algos, true,
          levels);
     std::printf("%s", md.str().c_str());
-    std::printf("wrote %s/{metrics.csv,table.md,table.csv,reward_vs_steps.png,reward_vs_time.png}\n", out.c_str());
+    std::printf("wrote %s/{table.md,table.csv,levels.csv,reward_vs_steps.png,reward_vs_time.png}\n", out.c_str());
   });
 }
 

@@ -39,11 +39,11 @@ const char* const kTinyOverrides = R"({max_epochs: 2, horizon: 8, save_interval:
   critic: {iterations: 2}, eval: {num_envs: 2},
   env: {num_envs: 4, episode_length: 40}})";
 
-RunConfig compose_config(const std::string& base_path, const std::vector<std::string>& overrides,
-                         const std::string& what) {
+std::string compose_text(const std::string& base_text, const std::string& base_path,
+                         const std::vector<std::string>& overrides, const std::string& what) {
   YAML::Node node;
   try {
-    node = YAML::Load(read_text(base_path));
+    node = YAML::Load(base_text);
   } catch (const YAML::Exception& e) {
     throw Error(base_path + ": " + e.what());
   }
@@ -66,8 +66,13 @@ RunConfig compose_config(const std::string& base_path, const std::vector<std::st
   }
   YAML::Emitter e;
   e << node;
+  return notes + e.c_str() + "\n";
+}
+
+RunConfig compose_config(const std::string& base_path, const std::vector<std::string>& overrides,
+                         const std::string& what) {
   RunConfig rc;
-  rc.text = notes + e.c_str() + "\n";
+  rc.text = compose_text(read_text(base_path), base_path, overrides, what);
   rc.cfg = learn::TrainConfig::parse(rc.text, base_path);
   return rc;
 }
@@ -78,6 +83,10 @@ void add_experiment_options(CLI::App* cmd, ExperimentArgs& a, const std::string&
                   "Base experiment YAML (default: experiments/configs/default.yaml; paper.yaml for --budget paper)");
   cmd->add_option("-o,--out", a.out, "Results folder (default results/<experiment>/<budget>)");
   cmd->add_flag("-q,--quiet", a.quiet, "No per-epoch progress lines");
+  add_shard_options(cmd, a);
+}
+
+void add_shard_options(CLI::App* cmd, ExperimentArgs& a) {
   cmd->add_option_function<std::string>(
       "--shard",
       [&a](const std::string& v) {

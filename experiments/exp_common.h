@@ -25,6 +25,10 @@ struct RunConfig {
 // as in any config. Errors name `what` and the override.
 RunConfig compose_config(const std::string& base_path, const std::vector<std::string>& overrides,
                          const std::string& what);
+// The same merge over a YAML text (base_path names it in errors); the merged text, unparsed (a PPO config's
+// `ppo:` section is PpoConfig's to read).
+std::string compose_text(const std::string& base_text, const std::string& base_path,
+                         const std::vector<std::string>& overrides, const std::string& what);
 
 // The options every experiment program has. `budget` tiny | small | paper; `config` "" = the budget's base
 // (experiments/configs/default.yaml for tiny/small, paper.yaml for paper); `out` "" = results/<name>/<budget>.
@@ -43,6 +47,7 @@ struct ExperimentArgs {
   bool collect = false;
 };
 void add_experiment_options(CLI::App* cmd, ExperimentArgs& args, const std::string& budget_help);
+void add_shard_options(CLI::App* cmd, ExperimentArgs& args);  // --shard I/N and --collect alone
 // A program's name (`gradnav experiment <name>`), its one-line description and the help of its --budget.
 struct ExperimentInfo {
   std::string name, description, budget_help;

@@ -50,7 +50,14 @@ torch::Tensor Agent::push(const torch::Tensor& history, const torch::Tensor& ste
 torch::Tensor Agent::embed(const sim::Observation& o) const {
   VisualEncoder v = visual;  // a handle: forward is not const
   if (!o.rgb.defined() || !v->features) return torch::zeros({o.obs.size(0), embedding_});
-  if (train_projection_) return v->project(v->pooled(o.rgb));  // graph to fc
+  if (train_projection_) {
+    torch::Tensor f;
+    {
+      torch::NoGradGuard ng;  // the actor's gradient stops at fc (a backbone trained by the aux loss too)
+      f = v->pooled(o.rgb);
+    }
+    return v->project(f);  // graph to fc
+  }
   return v->forward(o.rgb);
 }
 

@@ -8,6 +8,7 @@
 
 
 #include "learn/envs.h"
+#include "learn/ppo.h"
 #include "render/image_io.h"
 #include "learn/trainer.h"
 #include "core/error.h"
@@ -233,9 +234,10 @@ LoadedPolicy load_policy(const std::string& checkpoint, const std::string& confi
   namespace fs = std::filesystem;
   const fs::path run = fs::path(checkpoint).parent_path().parent_path();
   LoadedPolicy lp;
+  // PpoConfig reads a TrainConfig and a PPO run's `ppo:` section (any algorithm's checkpoint evaluates alike).
   lp.cfg = config_path.empty()
-               ? TrainConfig::parse(Trainer::read_config_text(checkpoint), (run / "config.yaml").string())
-               : TrainConfig::load(config_path);
+               ? PpoConfig::parse(Trainer::read_config_text(checkpoint), (run / "config.yaml").string()).train
+               : PpoConfig::load(config_path).train;
   if (lp.cfg.task != "nav")
     throw Error(checkpoint + ": evaluation needs a nav-task checkpoint (this one is " + lp.cfg.task + ")");
   lp.env = make_eval_env(lp.cfg, opt);

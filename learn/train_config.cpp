@@ -92,7 +92,7 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
   if (root.has("visual")) {
     const yaml::Reader r = root.child("visual");
     r.check_keys({"backbone", "weights", "embedding", "train_projection", "input", "aux_waypoint", "aux_samples",
-                  "aux_iterations"});
+                  "aux_iterations", "aux_backbone"});
     c.backbone = r.get("backbone", c.backbone);
     if (c.backbone != "small_cnn" && c.backbone != "small_cnn_global" && c.backbone != "squeezenet" &&
         c.backbone != "none")
@@ -113,6 +113,9 @@ TrainConfig TrainConfig::from_yaml(const yaml::Reader& root) {
     ri(r, "aux_iterations", &c.aux_iterations, 1, 1000);
     if (c.aux_waypoint > 0 && c.backbone == "none")
       r.child("aux_waypoint").fail("needs a visual backbone (backbone is none)");
+    c.aux_backbone = r.get("aux_backbone", c.aux_backbone);
+    if (c.aux_backbone && c.aux_waypoint <= 0)
+      r.child("aux_backbone").fail("trains the backbone with the auxiliary waypoint loss: set aux_waypoint > 0");
   }
   if (root.has("observation")) {
     const yaml::Reader r = root.child("observation");

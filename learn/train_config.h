@@ -26,6 +26,8 @@
 //                            # on aux_samples envs per rollout step (default 8), aux_iterations (4) AdamW steps
 //                            # per epoch; deployment still sees only the
 //                            # image and o_t. The privileged waypoint is the label, as the critic's s_t is.
+//                            # aux_backbone: true lets the same loss train the conv backbone too (a random
+//                            # backbone cannot localize the gate; the actor's gradient never reaches it).
 //   observation: {velocity: true}   # false: o_t's velocity columns are zeroed wherever the actor and CENet see
 //                            # them ("w/o velocity"); the critic's s_t keeps them. learn/policy_inputs.h
 //                            # (cenet.enabled: false is the "w/o CENet" ablation: z_t = 0)
@@ -98,6 +100,7 @@ struct TrainConfig {
   double aux_waypoint = 0.0;         // weight of the auxiliary waypoint loss (0 = off)
   int aux_samples = 8;               // envs per rollout step whose image joins the auxiliary loss
   int aux_iterations = 4;            // AdamW steps per epoch on the epoch's samples
+  bool aux_backbone = false;         // the auxiliary loss trains the conv backbone as well (needs aux_waypoint)
 
   bool obs_velocity = true;
 

@@ -356,7 +356,9 @@ TrainSummary train_run(const TrainConfig& cfg, const std::string& text, const st
     write_text_atomic(out + "/config.yaml", text);
   }
   std::unique_ptr<learn::TrainEnv> env = make_env(cfg, group->rank(), group->world_size());
-  ShacTrainer trainer(cfg, *env);
+  const std::unique_ptr<Trainer> made =
+      opt.make_trainer ? opt.make_trainer(cfg, *env) : std::make_unique<ShacTrainer>(cfg, *env);
+  Trainer& trainer = *made;
   trainer.set_group(group);  // rank 0's initial weights on every rank
   trainer.set_config_text(text);
   const std::string csv = out + "/metrics.csv";

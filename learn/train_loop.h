@@ -7,6 +7,8 @@
 // validation.csv, checkpoints/best_val.pt and policy_best_val.pt.
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <string>
 
 #include "learn/trainer.h"
@@ -32,6 +34,9 @@ struct TrainOptions {
   // killed experiment rerun with the same command ends with the same results; a run of another config is
   // refused (gradnav::Error naming the folder and the first differing line). Ignored when `resume` is set.
   bool continue_run = false;
+  // The trainer of the run, built on the run's env (null: SHAC, learn/shac.h); `gradnav experiment algorithms`
+  // passes BPTT's and PPO's.
+  std::function<std::unique_ptr<Trainer>(const TrainConfig&, TrainEnv&)> make_trainer;
   // A data-parallel run (learn/distributed.h): this process's group; null = a single process. Every rank runs
   // train_run with the same arguments; rank 0 alone writes the run folder and shows progress.
   std::shared_ptr<dist::Group> group;

@@ -129,6 +129,11 @@ void TrainerBase::init_agent(const std::function<void()>& before_cenet) {
       p.set_requires_grad(true);
       params.push_back(p);
     }
+    if (cfg_.aux_backbone)
+      for (auto& p : agent_->visual->features->parameters()) {
+        p.set_requires_grad(true);
+        params.push_back(p);
+      }
     aux_opt_ = make_optimizer(params, cfg_.actor_lr, cfg_.weight_decay);
     register_module("aux_head", aux_head_.ptr().get());
     register_optimizer("aux_opt", aux_opt_.get(), cfg_.actor_lr);
@@ -155,7 +160,9 @@ void TrainerBase::keep_aux_samples() {
   torch::NoGradGuard ng;
   const int64_t n = cur_.rgb.size(0), m = std::min<int64_t>(n, cfg_.aux_samples);
   const torch::Tensor rows = torch::randperm(n, gen_, torch::kLong).slice(0, 0, m);
-  aux_x_.push_back(agent_->visual->pooled(cur_.rgb.index_select(0, rows)));
+  // A trained backbone needs the images (its features change every update); a frozen one, their features.
+  const torch::Tensor img = cur_.rgb.index_select(0, rows);
+  aux_x_.push_back(cfg_.aux_backbone ? img : agent_->visual->pooled(img));
   aux_y_.push_back(waypoint_in_body(cur_.privileged.index_select(0, rows)).clamp(-8.0, 8.0));
 }
 
@@ -165,7 +172,8 @@ void TrainerBase::aux_update(EpochStats* st) {
   aux_x_.clear();
   aux_y_.clear();
   for (int it = 0; it < cfg_.aux_iterations; ++it) {
-    const torch::Tensor l = (aux_head_->forward(agent_->visual->project(X)) - Y).pow(2).mean();
+    const torch::Tensor f = cfg_.aux_backbone ? agent_->visual->pooled(X) : X;
+    const torch::Tensor l = (aux_head_->forward(agent_->visual->project(f)) - Y).pow(2).mean();
     st->aux_loss = mean_across(l.item<double>());  // the last iteration's; every rank decides on the same value
     aux_opt_->zero_grad();
     if (!std::isfinite(st->aux_loss)) return;

@@ -44,6 +44,23 @@ std::vector<std::string> csv_cells(const std::string& line) {
   return cells;
 }
 
+// A CSV text's rows without the named column (a wall-clock column that differs between runs), cells joined again.
+std::string without_column(const std::string& csv, const std::string& column) {
+  std::istringstream f(csv);
+  std::string line, all;
+  std::getline(f, line);
+  const std::vector<std::string> head = csv_cells(line);
+  const std::size_t drop = std::size_t(std::find(head.begin(), head.end(), column) - head.begin());
+  REQUIRE(drop < head.size());
+  while (std::getline(f, line)) {
+    std::vector<std::string> c = csv_cells(line);
+    c.erase(c.begin() + long(drop));
+    for (const std::string& x : c) all += x + ",";
+    all += "\n";
+  }
+  return all;
+}
+
 // The same command again into the same folder (a resumed experiment); requires exit 0.
 void rerun_experiment(const fs::path& out, const std::string& name, const std::string& args) {
   const fs::path gradnav = kBuild / "experiments" / "gradnav";
@@ -110,26 +127,11 @@ TEST_CASE("experiment ablation --budget tiny: 2 variants x 1 scene, table, figur
   CHECK(fs::exists(out / "runs" / "gate_mid" / "proposed_seed2" / "summary.yaml"));  // a second training seed
   // The same command again: every training is finished, none runs again, and the table is the same (but for the
   // evaluation's wall-clock column).
-  const auto table_without_eval_time = [&] {
-    std::ifstream f(out / "table.csv");
-    std::string line, all;
-    std::getline(f, line);
-    const std::vector<std::string> head = csv_cells(line);
-    const std::size_t drop = std::size_t(std::find(head.begin(), head.end(), "eval_seconds") - head.begin());
-    REQUIRE(drop < head.size());
-    while (std::getline(f, line)) {
-      std::vector<std::string> c = csv_cells(line);
-      c.erase(c.begin() + long(drop));
-      for (const std::string& x : c) all += x + ",";
-      all += "\n";
-    }
-    return all;
-  };
-  const std::string first = table_without_eval_time();
+  const std::string first = without_column(read(out / "table.csv"), "eval_seconds");
   const fs::file_time_type trained = fs::last_write_time(out / "runs" / "gate_mid" / "proposed" / "metrics.csv");
   rerun_experiment(out, "ablation", "--scenes gate_mid --only no_velocity,proposed");
   CHECK(fs::last_write_time(out / "runs" / "gate_mid" / "proposed" / "metrics.csv") == trained);
-  CHECK(table_without_eval_time() == first);
+  CHECK(without_column(read(out / "table.csv"), "eval_seconds") == first);
   done(out);
 }
 
@@ -150,6 +152,38 @@ TEST_CASE("experiment curriculum --budget tiny: a mixture of the three gates, ev
   rerun_experiment(out, "curriculum", "--only proposed,blind");
   CHECK(fs::last_write_time(out / "runs" / "proposed" / "metrics.csv") == trained);
   CHECK(read(out / "table.csv") == table);
+  done(out);
+}
+
+TEST_CASE("experiment algorithms --budget tiny: GRaD-Nav, BPTT and PPO with two training seeds, resumable, sharded",
+          "[experiments][smoke]") {
+  const std::string args = "--scene gate_mid";
+  const fs::path out = run_experiment("algorithms", args);
+  check_table(out, 6);  // three algorithms x two training seeds
+  for (const char* run : {"shac_seed1", "shac_seed2", "bptt_seed1", "bptt_seed2", "ppo_seed1", "ppo_seed2"}) {
+    INFO(run);
+    CHECK(fs::exists(out / "runs" / run / "summary.yaml"));
+    CHECK(fs::exists(out / "runs" / run / "eval" / "eval.md"));
+  }
+  CHECK(fs::exists(out / "reward_vs_steps.png"));
+  CHECK(fs::exists(out / "levels.csv"));
+  CHECK(read(out / "configs" / "ppo_seed2.yaml").find("seed: 2") != std::string::npos);
+  // Training time and every other column come from the runs' files: the same command again trains nothing and
+  // writes the same table.
+  const std::string table = read(out / "table.csv");
+  const fs::file_time_type trained = fs::last_write_time(out / "runs" / "ppo_seed1" / "metrics.csv");
+  rerun_experiment(out, "algorithms", args);
+  CHECK(fs::last_write_time(out / "runs" / "ppo_seed1" / "metrics.csv") == trained);
+  CHECK(read(out / "table.csv") == table);
+  // Two shards and a collect give the same results (but for the training time, measured anew).
+  const fs::path sharded = out.string() + "_sharded";
+  fs::remove_all(sharded);
+  rerun_experiment(sharded, "algorithms", args + " --shard 0/2");
+  CHECK_FALSE(fs::exists(sharded / "table.csv"));
+  rerun_experiment(sharded, "algorithms", args + " --shard 1/2");
+  rerun_experiment(sharded, "algorithms", args + " --collect");
+  CHECK(without_column(read(sharded / "table.csv"), "train_seconds") == without_column(table, "train_seconds"));
+  done(sharded);
   done(out);
 }
 

@@ -1,16 +1,22 @@
 // visual.train_projection: SHAC's actor gradient reaches the visual encoder's 512 -> 24 projection (and only it);
 // with the default (false) the whole visual pathway stays the frozen random one of the authors' code.
+// visual.aux_waypoint: a supervised loss (next waypoint in B from the image) trains the projection, and with
+// aux_backbone the conv backbone too; the trained backbone travels in the checkpoint.
 #include "tests/sim/torch_catch.h"
 
+#include <cmath>
 #include <memory>
+#include <vector>
 
 #include <torch/torch.h>
 
+#include "learn/agent.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
 #include "learn/train_env.h"
 #include "sim/nav_env.h"
 #include "tests/sim/nav_test_scene.h"
+#include "tests/temp_dir.h"
 
 using namespace gradnav;
 using namespace gradnav::learn;
@@ -58,4 +64,45 @@ TEST_CASE("visual.train_projection: the projection learns with the actor, the ba
     CHECK(torch::equal(before.conv_weight, after.conv_weight));
     CHECK(torch::equal(before.fc_weight, after.fc_weight) != train);
   }
+}
+
+TEST_CASE("visual.aux_waypoint trains the projection; aux_backbone trains the backbone, and the checkpoint keeps it",
+          "[learn]") {
+  for (const bool backbone : {false, true}) {
+    INFO("aux_backbone " << backbone);
+    TrainConfig cfg = tiny_nav_config(false);
+    cfg.aux_waypoint = 1.0;
+    cfg.aux_samples = 2;
+    cfg.aux_iterations = 2;
+    cfg.aux_backbone = backbone;
+    const SynthScene& scene = test::coarse_long_traj_mid();
+    NavEnvAdapter env(std::make_unique<sim::NavEnv>(cfg.env, scene.spec, scene.cloud));
+    ShacTrainer trainer(cfg, env);
+    const Snapshot before = snapshot(trainer.agent());
+    std::vector<double> losses;
+    for (int e = 0; e < 6; ++e) {
+      const EpochStats st = trainer.train_epoch();
+      REQUIRE_FALSE(st.skipped);
+      REQUIRE(std::isfinite(st.aux_loss));
+      losses.push_back(st.aux_loss);
+    }
+    CHECK(losses.front() > 0);
+    const Snapshot after = snapshot(trainer.agent());
+    CHECK_FALSE(torch::equal(before.fc_weight, after.fc_weight));
+    CHECK(torch::equal(before.conv_weight, after.conv_weight) != backbone);
+
+    // A fresh agent from the checkpoint has the trained backbone and projection, not the random ones.
+    const test::TempDir tmp("aux_backbone");
+    trainer.save(tmp.path("last.pt"));
+    Agent loaded(cfg, env.obs_dim());
+    loaded.load_weights(tmp.path("last.pt"));
+    const Snapshot reloaded = snapshot(loaded);
+    CHECK(torch::equal(reloaded.conv_weight, after.conv_weight));
+    CHECK(torch::equal(reloaded.fc_weight, after.fc_weight));
+  }
+}
+
+TEST_CASE("visual.aux_backbone without the auxiliary loss is refused, naming both keys", "[learn]") {
+  CHECK_THROWS_WITH(TrainConfig::parse("visual: {aux_backbone: true}\n", "bad.yaml"),
+                    Catch::Contains("aux_backbone") && Catch::Contains("aux_waypoint"));
 }
