@@ -48,7 +48,7 @@ const Method kMethods[] = {
     {{"no_cenet", "w/o CENet", "{cenet: {enabled: false}}"}, {9, 10, 7}},
     {{"depth", "w/o RGB; w/ depth", "{visual: {input: depth}, env: {render: {rgb: false}}}"}, {4, 7, 5}},
     {{"blind", "Blind (no visual input, control)",
-      "{visual: {backbone: none, aux_waypoint: 0}, env: {render: {rgb: false}}}"},
+      "{visual: {backbone: none, aux_waypoint: 0, aux_backbone: false}, env: {render: {rgb: false}}}"},
      {-1, -1, -1}},
 };
 const char* const kMethodKeys = "proposed,no_cenet,depth,blind";  // as --only lists them

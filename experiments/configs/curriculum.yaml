@@ -24,7 +24,7 @@ cenet:
   lr: 5.0e-4
   weight_decay: 1.0e-2
   iterations: 1
-visual: {backbone: small_cnn, weights: "", embedding: 24, aux_waypoint: 1.0}
+visual: {backbone: small_cnn, weights: "", embedding: 24, aux_waypoint: 1.0, aux_backbone: true}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
 eval: {num_envs: 10, seeds: [1000, 2000, 3000]}
 validation: {interval: 25, num_envs: 10, seed: 77}
