@@ -107,6 +107,7 @@ constexpr const char* kValidationCsvHeader = "epoch,successes,drones,reward_mean
 struct ValidationBest {
   int epoch = -1, k = -1, n = 0;
   double reward = -std::numeric_limits<double>::infinity();
+  int last_epoch = -1;  // the latest validation on record
   bool beaten_by(int k2, double reward2) const { return k2 > k || (k2 == k && reward2 > reward); }
 };
 
@@ -121,7 +122,8 @@ ValidationBest resume_validation_csv(const std::string& path, int epoch) {
       double mean = 0, sd = 0;
       if (std::sscanf(line.c_str(), "%d,%d,%d,%lf,%lf", &e, &k, &n, &mean, &sd) != 5 || e > epoch) continue;
       out += line + "\n";
-      if (best.beaten_by(k, mean)) best = {e, k, n, mean};
+      if (best.beaten_by(k, mean)) best = {e, k, n, mean, best.last_epoch};
+      best.last_epoch = std::max(best.last_epoch, e);
     }
   }
   f.close();
@@ -152,11 +154,52 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
   if (opt.save_best && best > -1e300 && fs::exists(ckpt + "/best.pt")) sum.best_checkpoint = ckpt + "/best.pt";
   sum.final_mean_return = std::numeric_limits<double>::quiet_NaN();
   const std::string label = opt.label.empty() ? "" : opt.label + " ";
-  // Validation (TrainConfig validation.*).
-  const bool validate = cfg.validation_interval > 0 && cfg.task == "nav" && until > first;
+  // Validation (TrainConfig validation.*). A resumed run reads back the validations up to its epoch, also when it
+  // has nothing left to train (killed after its last epoch), so its best_val.pt stays the run's choice.
+  const bool validating = cfg.validation_interval > 0 && cfg.task == "nav";
   ValidationBest val_best;
   const std::string val_csv = out + "/validation.csv";
-  if (validate && root) val_best = resume_validation_csv(val_csv, first);
+  if (validating && root) val_best = resume_validation_csv(val_csv, first);
+  const auto validation_due = [&](int epoch) {
+    return validating && epoch > 0 && (epoch % cfg.validation_interval == 0 || epoch == until);
+  };
+  // Validates the trainer's policy as that of `epoch` (collective: every rank calls it).
+  const auto validate = [&](int epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    // Rank 0 validates (the ranks hold the same policy) and tells the others whether to save best_val.pt.
+    bool improved = false;
+    EvalResult r;
+    if (root) {
+      EvalOptions vo;
+      vo.num_envs = cfg.validation_num_envs;
+      vo.frames = false;
+      vo.num_threads = cfg.num_threads;
+      // A fresh env each time: the same starts and dynamics at every validation (a reused env would draw new
+      // ones on reset), so epoch E's result is `gradnav eval --seeds <validation.seed>` of that epoch's policy.
+      // A scene mixture validates on each of its scenes, pooled.
+      std::vector<EvalResult> per_scene;
+      for (const std::string& scene : cfg.scenes.empty() ? std::vector<std::string>{cfg.env.scene} : cfg.scenes) {
+        vo.scene = scene;
+        const std::unique_ptr<sim::NavEnv> val_env = make_nav_env(eval_env_config(cfg, vo, cfg.validation_seed));
+        per_scene.push_back(evaluate(trainer.agent(), *val_env, vo));
+      }
+      r = pool_results(std::move(per_scene));
+      std::ofstream(val_csv, std::ios::app) << epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
+                                            << r.reward_std << "\n";
+      improved = val_best.beaten_by(r.k, r.reward_mean);
+      if (improved) val_best = {epoch, r.k, r.n, r.reward_mean, val_best.last_epoch};
+      val_best.last_epoch = epoch;
+    }
+    improved = dist::sum_across(group, {improved ? 1.0 : 0.0})[0] > 0.5;
+    if (improved) trainer.save(ckpt + "/best_val.pt");
+    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!quiet && !tty)
+      std::printf("%svalidation at epoch %d: %s (best %d/%d at epoch %d)\n", label.c_str(), epoch,
+                  eval_summary_line(r).c_str(), val_best.k, val_best.n, val_best.epoch);
+  };
+  // Killed between an epoch's last.pt and its validation: that validation first, as the uninterrupted run had it.
+  const bool missed = root && validation_due(first) && val_best.last_epoch < first;
+  if (dist::sum_across(group, {missed ? 1.0 : 0.0})[0] > 0.5) validate(first);
   while (trainer.epoch() < until) {
     const EpochStats st = trainer.train_epoch();
     if (root) {
@@ -194,38 +237,7 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
     const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_save).count();
     sum.checkpoint_seconds += save_s;
     sum.seconds += save_s;
-    if (validate && (st.epoch % cfg.validation_interval == 0 || st.epoch == until)) {
-      const auto t0 = std::chrono::steady_clock::now();
-      // Rank 0 validates (the ranks hold the same policy) and tells the others whether to save best_val.pt.
-      bool improved = false;
-      EvalResult r;
-      if (root) {
-        EvalOptions vo;
-        vo.num_envs = cfg.validation_num_envs;
-        vo.frames = false;
-        vo.num_threads = cfg.num_threads;
-        // A fresh env each time: the same starts and dynamics at every validation (a reused env would draw new
-        // ones on reset), so epoch E's result is `gradnav eval --seeds <validation.seed>` of that epoch's policy.
-        // A scene mixture validates on each of its scenes, pooled.
-        std::vector<EvalResult> per_scene;
-        for (const std::string& scene : cfg.scenes.empty() ? std::vector<std::string>{cfg.env.scene} : cfg.scenes) {
-          vo.scene = scene;
-          const std::unique_ptr<sim::NavEnv> val_env = make_nav_env(eval_env_config(cfg, vo, cfg.validation_seed));
-          per_scene.push_back(evaluate(trainer.agent(), *val_env, vo));
-        }
-        r = pool_results(std::move(per_scene));
-        std::ofstream(val_csv, std::ios::app) << st.epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
-                                              << r.reward_std << "\n";
-        improved = val_best.beaten_by(r.k, r.reward_mean);
-        if (improved) val_best = {st.epoch, r.k, r.n, r.reward_mean};
-      }
-      improved = dist::sum_across(group, {improved ? 1.0 : 0.0})[0] > 0.5;
-      if (improved) trainer.save(ckpt + "/best_val.pt");
-      sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (!quiet && !tty)
-        std::printf("%svalidation at epoch %d: %s (best %d/%d at epoch %d)\n", label.c_str(), st.epoch,
-                    eval_summary_line(r).c_str(), val_best.k, val_best.n, val_best.epoch);
-    }
+    if (validation_due(st.epoch)) validate(st.epoch);
     const double eta = sum.seconds / sum.epochs_run * (until - st.epoch);
     const int width = 24, filled = int(width * double(st.epoch - first) / std::max(1, until - first));
     char line[512];
@@ -239,7 +251,7 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
     std::fflush(stdout);
   }
   if (tty && sum.epochs_run > 0) std::printf("\n");
-  if (root && validate && val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
+  if (root && validating && val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
     sum.best_val_checkpoint = ckpt + "/best_val.pt";
     sum.best_val_epoch = val_best.epoch;
     sum.best_val_successes = val_best.k;

@@ -287,6 +287,20 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
   REQUIRE(r.size() == 3);
   CHECK(r[2][0] == "3");
   CHECK(r[2][2] == "3");
+  // Killed after epoch 3's last.pt but before its validation: a resume there has nothing left to train, runs the
+  // missing validation first and reports the validated choice, as the uninterrupted run did.
+  {
+    const std::string all = read(run / "validation.csv");
+    const std::size_t cut = all.rfind('\n', all.size() - 2) + 1;  // without epoch 3's row
+    std::ofstream(run / "validation.csv", std::ios::trunc) << all.substr(0, cut);
+    fs::remove(run / "summary.yaml");
+    train("--config " + (run / "config.yaml").string() + " --resume " + (run / "checkpoints" / "last.pt").string() +
+          " --epochs 3 -o " + run.string());
+    CHECK(read(run / "validation.csv") == all);
+    const std::string summary = read(run / "summary.yaml");
+    CHECK(summary.find("best_val_epoch: -1") == std::string::npos);
+    CHECK(summary.find("best_val.pt") != std::string::npos);
+  }
   // The validation seed may not be the evaluation's.
   {
     std::ofstream f(dir / "clash.yaml");
