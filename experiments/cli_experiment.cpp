@@ -102,9 +102,10 @@ struct Algo {
   cv::Scalar color;
   int seed = 1;
   std::string config_text, config_file, dir;
+  learn::PpoConfig pc;  // config_text parsed (a TrainConfig, and PPO's keys)
   std::vector<Row> rows;
   int64_t per_update = 0;
-  int envs = 0, horizon = 0, updates = 0;
+  int envs = 0, horizon = 0;
   int eval_success = 0, eval_n = 0;
   double eval_return = 0;
   std::string per_seed;
@@ -183,32 +184,19 @@ void plot(const std::string& path, const std::string& title, const std::string& 
   cv::imwrite(path, img);
 }
 
-// The rows of a run's metrics.csv (learn/train_loop.h kMetricsCsvHeader): epoch, mean return, success rate,
-// step reward, episodes and the epoch's seconds, with the env steps and training time so far.
+// A run's metrics.csv rows with the env steps and training time so far.
 std::vector<Row> read_rows(const std::string& csv, int64_t per_update) {
-  std::ifstream f(csv);
-  if (!f) throw Error(csv + ": cannot be read");
-  std::string line;
-  std::getline(f, line);
   std::vector<Row> rows;
   double wall = 0;
-  while (std::getline(f, line)) {
-    std::vector<std::string> v;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) v.push_back(c);
-    if (v.size() < 15) throw Error(csv + ": a row with " + std::to_string(v.size()) + " columns");
-    auto num = [](const std::string& t) {
-      return t == "nan" || t == "-nan" ? std::numeric_limits<double>::quiet_NaN() : std::atof(t.c_str());
-    };
+  for (const learn::MetricsRow& m : learn::read_metrics_csv(csv)) {
     Row r;
-    r.iteration = std::atoi(v[0].c_str());
-    r.steps = int64_t(r.iteration) * per_update;
-    r.ret = num(v[1]);
-    r.success = num(v[3]);
-    r.episodes = std::atoi(v[4].c_str());
-    r.step_reward = num(v[5]);
-    wall += num(v[14]);
+    r.iteration = m.epoch;
+    r.steps = int64_t(m.epoch) * per_update;
+    r.ret = m.mean_return;
+    r.success = m.success_rate;
+    r.episodes = m.episodes;
+    r.step_reward = m.mean_step_reward;
+    wall += m.seconds;
     r.wall = wall;
     rows.push_back(r);
   }
@@ -295,11 +283,11 @@ void register_algorithms(CLI::App& parent) {
                                     : "{seed: " + sd + ", hover: {seed: " + sd + "}}");
         const std::string name = al.key + "_seed" + sd;
         al.config_text = compose_text(base_text, base_path, ovs, "gradnav experiment algorithms, " + name);
-        const learn::PpoConfig pc = learn::PpoConfig::parse(al.config_text, base_path);  // checked now
+        al.pc = learn::PpoConfig::parse(al.config_text, base_path);  // checked now
         al.config_file = out + "/configs/" + name + ".yaml";
         write_text_atomic(al.config_file, al.config_text);
         al.dir = out + "/runs/" + name;
-        al.envs = envs, al.horizon = pc.train.horizon, al.per_update = per_update, al.updates = pc.train.max_epochs;
+        al.envs = envs, al.horizon = al.pc.train.horizon, al.per_update = per_update;
         algos.push_back(al);
       }
     }
@@ -311,7 +299,7 @@ void register_algorithms(CLI::App& parent) {
     for (std::size_t i = 0; i < algos.size(); ++i) {
       Algo& al = algos[i];
       print_overall(int(i), int(algos.size()), "next: " + al.label, ea.elapsed_s());
-      const learn::PpoConfig pc = learn::PpoConfig::parse(al.config_text, al.config_file);
+      const learn::PpoConfig& pc = al.pc;
       TrainOptions topt;
       topt.quiet = ea.quiet;
       topt.label = "[" + std::to_string(i + 1) + "/" + std::to_string(algos.size()) + " " + al.key + "]";
@@ -326,13 +314,13 @@ void register_algorithms(CLI::App& parent) {
       al.rows = read_rows(ts.metrics_csv, al.per_update);
       if (al.rows.empty()) throw Error(ts.metrics_csv + ": no rows");
       if (task != "nav") {
-        // The hover task's protocol (learn/evaluate.h) on the trained weights.
+        // The hover task's protocol (learn/evaluate.h) on the trained weights (an agent, no trainer: as load_policy).
         learn::EvalOptions eo;
         eo.frames = false;
-        std::unique_ptr<learn::TrainEnv> env = make_env(pc.train);
-        const std::unique_ptr<learn::Trainer> tr = topt.make_trainer(pc.train, *env);
-        tr->load(ts.final_checkpoint);
-        const learn::EvalResult r = learn::evaluate_seeds(tr->agent(), pc.train, eo);
+        eo.num_threads = pc.train.num_threads;
+        learn::Agent agent(pc.train, make_env(pc.train)->obs_dim());
+        agent.load_weights(ts.final_checkpoint);
+        const learn::EvalResult r = learn::evaluate_seeds(agent, pc.train, eo);
         al.eval_success = r.k, al.eval_n = r.n, al.eval_return = r.reward_mean, al.per_seed = per_seed_line(r);
       } else {
         const std::string ckpt = !ts.best_val_checkpoint.empty() ? ts.best_val_checkpoint : ts.final_checkpoint;

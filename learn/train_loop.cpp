@@ -43,6 +43,29 @@ const char* const kMetricsCsvHeader =
     "cenet_recon,cenet_kl,grad_norm,skipped,lr,seconds,fps,diverged,diverged_total,nonfinite_rewards,"
     "render_s,encoder_s,dynamics_s,collision_s,env_other_s,policy_s,actor_backward_s,critic_s,cenet_s,aux_loss";
 
+std::vector<MetricsRow> read_metrics_csv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Error(path + ": cannot be read");
+  std::string line;
+  std::getline(f, line);  // header
+  std::vector<MetricsRow> rows;
+  while (std::getline(f, line)) {
+    std::vector<std::string> v;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
+    if (v.size() < 15) throw Error(path + ": a row with " + std::to_string(v.size()) + " columns");
+    MetricsRow r;  // std::atof reads nan as NaN
+    r.epoch = std::atoi(v[0].c_str());
+    r.mean_return = std::atof(v[1].c_str());
+    r.success_rate = std::atof(v[3].c_str());
+    r.episodes = std::atoi(v[4].c_str());
+    r.mean_step_reward = std::atof(v[5].c_str());
+    r.seconds = std::atof(v[14].c_str());
+    rows.push_back(r);
+  }
+  return rows;
+}
+
 std::string metrics_csv_row(const EpochStats& s) {
   const learn::StageSeconds& t = s.stages;
   char b[768];
@@ -268,18 +291,10 @@ std::string shortest(double v) {
   return std::string(b, r.ptr);
 }
 
-// Sum of metrics.csv's seconds column (the 15th): every epoch's training time, whichever call ran it.
+// Every epoch's training time in a run's metrics.csv, whichever call ran it.
 double metrics_seconds(const std::string& path) {
-  std::ifstream f(path);
-  std::string line;
-  std::getline(f, line);
   double total = 0;
-  while (std::getline(f, line)) {
-    std::istringstream cells(line);
-    std::string cell;
-    for (int c = 0; c < 15; ++c) std::getline(cells, cell, ',');
-    total += std::atof(cell.c_str());
-  }
+  for (const MetricsRow& r : read_metrics_csv(path)) total += r.seconds;
   return total;
 }
 

@@ -10,6 +10,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "learn/trainer.h"
 
@@ -21,6 +22,14 @@ std::string fmt_duration(double seconds);
 extern const char* const kMetricsCsvHeader;
 // One metrics.csv row (no newline), the columns of kMetricsCsvHeader.
 std::string metrics_csv_row(const EpochStats& s);
+// A metrics.csv row as train_run and the experiment programs read it back (the columns of kMetricsCsvHeader they
+// use; NaN where the file says nan).
+struct MetricsRow {
+  int epoch = 0, episodes = 0;
+  double mean_return = 0, success_rate = 0, mean_step_reward = 0, seconds = 0;
+};
+// Every row of a metrics CSV; throws gradnav::Error naming the file when it cannot be read or a row is short.
+std::vector<MetricsRow> read_metrics_csv(const std::string& path);
 
 struct TrainOptions {
   std::string resume;            // checkpoint to continue from ("" = a fresh run)
