@@ -1,13 +1,16 @@
 // gradnav experiment curriculum: one visual policy for every gate (paper Sec. III-C.5) and the simulation column of
 // the paper's generalization table ("Experimental results of generalizable policies"). Per method one policy is
-// trained on gate_left, gate_mid and gate_right at once: the batch's envs are spread over the three scenes, each
-// with its own splat renderer, obstacles and planned reference (config key `scenes`, learn/scene_mixture_env.h;
-// the paper's "mixture of different surrounding environments", where the paper itself rolls through the scenes
-// in rounds). The start is the same in every scene and o_t holds no position, so only the image tells where the
-// gate is. The best validated policy (validation on the three training scenes) is evaluated with the paper's
-// protocol on each of eval.seeds (10 drones each: k/30) on the three training scenes and on three gate
-// placements no training run sees: gate_heldout (y = +0.5 m) and gate_between (y = -0.65 m) between trained
-// positions, gate_outside (y = +1.8 m) outside them, each with its own distractor layout.
+// trained on a mixture of gate scenes at once: the batch's envs are spread over the scenes, each with its own
+// splat renderer, obstacles and planned reference (config key `scenes`, learn/scene_mixture_env.h; the paper's
+// "mixture of different surrounding environments", where the paper itself rolls through the scenes in rounds).
+// The default mixture is the paper's gate_left, gate_mid and gate_right plus four placements between them
+// (gate_left_inner, gate_mid_left, gate_mid_right, gate_right_inner: y = +0.85, +0.15, -0.35, -0.95 m). The start
+// is the same in every scene and o_t holds no position, so only the image tells where the gate is. The best
+// validated policy (validation on the training scenes) is evaluated with the paper's protocol on each of
+// eval.seeds (10 drones each: k/30) on the paper's three gates and on three gate placements no training run sees:
+// gate_heldout (y = +0.5 m) and gate_between (y = -0.65 m) between trained positions, gate_outside (y = +1.8 m)
+// outside them, each with its own distractor layout. The program refuses a config whose training scenes include
+// a held-out one or put a gate within kHeldOutMargin_m of a held-out gate, so they stay unseen.
 //
 // Methods: proposed; w/o CENet (cenet.enabled: false); w/o RGB, w/ depth (visual.input: depth); and the decisive
 // control, blind (visual.backbone: none): a policy that cannot see cannot know where the gate is, so it must
@@ -17,13 +20,16 @@
 // configs/<method>.yaml and runs/<method>/ (the training run folder of `gradnav train`, eval/<scene>/ inside).
 // Resumable: the same command again skips finished trainings and continues an interrupted one from its last
 // checkpoint (learn/train_loop.h TrainOptions::continue_run), giving the same table.
-//   --budget tiny   the CI smoke test: 2 epochs x 4 envs x horizon 8, 40-step episodes, 2 eval drones per seed.
-//   --budget small  (default) experiments/configs/curriculum.yaml: the default config on the three gates, 400-step
-//                   episodes (the courses are ~8 m), the auxiliary waypoint loss on e_t (visual.aux_waypoint).
-//   --budget paper  experiments/configs/paper.yaml with the curriculum's scenes and episodes, 128 envs.
+//   --budget tiny   the CI smoke test: 2 epochs x 7 envs (one per scene) x horizon 8, 40-step episodes, 2 eval
+//                   drones per seed.
+//   --budget small  (default) experiments/configs/curriculum.yaml: the default config on the seven gate scenes,
+//                   400-step episodes (the courses are ~8 m), the auxiliary waypoint loss (visual.aux_waypoint).
+//   --budget paper  experiments/configs/paper.yaml on the paper's three gates, its episodes 400 steps, 128 envs.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +38,8 @@
 #include "experiments/experiment_programs.h"
 #include "experiments/exp_common.h"
 #include "experiments/run_lib.h"
+#include "render/scene.h"
+#include "render/scene_catalog.h"
 
 namespace gradnav::cli {
 
@@ -58,7 +66,7 @@ const ExperimentInfo kInfo = {
     "three held-out gate placements, k/30",
     "tiny (CI smoke test) | small (experiments/configs/curriculum.yaml) | paper (paper.yaml, 128 envs)"};
 
-const char* const kTrainScenes = "[gate_left, gate_mid, gate_right]";
+const char* const kPaperScenes = "[gate_left, gate_mid, gate_right]";  // --budget paper trains on these
 struct EvalScene {
   const char* name;
   const char* label;
@@ -72,6 +80,43 @@ const EvalScene kEvalScenes[] = {
     {"gate_between", "Held out, between (y = -0.65 m)", true},
     {"gate_outside", "Held out, outside (y = +1.8 m)", true},
 };
+
+// How near (m) a training scene's gate may come to a held-out gate: over a quarter of the 1.1 m opening.
+constexpr double kHeldOutMargin_m = 0.3;
+
+// The gate centre of a training scene: a named scene's recipe, else the scene YAML's gate (none: no gate).
+std::optional<Eigen::Vector3d> training_gate_W(const std::string& scene) {
+  if (is_named_scene(scene)) return named_scene(scene).gate_W;
+  const SceneSpec spec = SceneSpec::load(scene);
+  if (!spec.gate) return std::nullopt;
+  return spec.gate->center_W;
+}
+
+// Throws gradnav::Error when a training scene is a held-out one (by name, also as a YAML path's stem) or its gate
+// lies within kHeldOutMargin_m of a held-out gate.
+void check_held_out(const std::vector<std::string>& scenes, const std::string& what) {
+  for (const EvalScene& es : kEvalScenes) {
+    if (!es.held_out) continue;
+    const Eigen::Vector3d held_W = named_scene(es.name).gate_W;
+    for (const std::string& s : scenes) {
+      if (s == es.name || fs::path(s).stem() == es.name)
+        throw Error(what + ": `scenes` lists " + s + ", a held-out evaluation scene of the curriculum; train on "
+                    "other placements");
+      const std::optional<Eigen::Vector3d> gate_W = training_gate_W(s);
+      if (!gate_W) continue;
+      const double d = (*gate_W - held_W).norm();
+      if (d < kHeldOutMargin_m)
+        throw Error(what + ": the gate of training scene " + s + " is " + fmt_fixed(d, 2) + " m from that of the "
+                    "held-out " + es.name + " (at least " + fmt_fixed(kHeldOutMargin_m, 2) + " m keeps it unseen)");
+    }
+  }
+}
+
+std::string scene_list(const std::vector<std::string>& scenes) {
+  std::string s;
+  for (const std::string& n : scenes) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
 
 std::string fmt_success(const EvalResult& r) {
   const auto [lo, hi] = wilson_interval(r.k, r.n);
@@ -101,17 +146,24 @@ void register_curriculum(CLI::App& parent) {
     std::vector<std::string> budget;
     if (ea.budget == "tiny") budget.push_back(kTinyOverrides);
     if (ea.budget == "paper")
-      budget.push_back(std::string("{scenes: ") + kTrainScenes + ", env: {scene: gate_mid, episode_length: 400}}");
+      budget.push_back(std::string("{scenes: ") + kPaperScenes + ", env: {scene: gate_mid, episode_length: 400}}");
     if (a->epochs > 0) budget.push_back("{max_epochs: " + std::to_string(a->epochs) + "}");
     fs::create_directories(out + "/configs");
     std::vector<RunConfig> cfgs;
     for (const Method* m : methods) {
       std::vector<std::string> ov = budget;
+      if (ea.budget == "tiny") {  // one env per training scene at least (before --set, which may set it)
+        std::vector<std::string> own{m->overrides};
+        if (!a->set.empty()) own.push_back(a->set);
+        const std::size_t scenes = compose_config(base, own, "gradnav experiment curriculum").cfg.scenes.size();
+        ov.push_back("{env: {num_envs: " + std::to_string(std::max<std::size_t>(4, scenes)) + "}}");
+      }
       ov.push_back(m->overrides);
       if (!a->set.empty()) ov.push_back(a->set);
       cfgs.push_back(compose_config(base, ov, "gradnav experiment curriculum, " + std::string(m->key)));
       if (cfgs.back().cfg.scenes.size() < 2)
         throw Error(base + ": the curriculum needs a config with `scenes` (two or more training scenes)");
+      check_held_out(cfgs.back().cfg.scenes, base + " (method " + m->key + ")");
       write_text_atomic(out + "/configs/" + m->key + ".yaml", cfgs.back().text);
     }
     const learn::TrainConfig& c0 = cfgs[0].cfg;
@@ -159,7 +211,7 @@ void register_curriculum(CLI::App& parent) {
     }
     print_overall(int(methods.size()), int(methods.size()), "done", ea.elapsed_s());
     if (shard_only(ea)) return;  // the tables come from --collect
-    reward_curves(out + "/reward_curves.png", "Curriculum: training over the three gates", curves);
+    reward_curves(out + "/reward_curves.png", "Curriculum: training over the gate mixture", curves);
 
     Table t, csv;
     t.header = {"Method"};
@@ -196,7 +248,7 @@ void register_curriculum(CLI::App& parent) {
                   "training scenes (seed %llu) evaluated with %d drones on each of seeds %s per scene: success "
                   "k/n (95 %% Wilson interval). Command: `gradnav experiment curriculum --budget %s`. Total time "
                   "%s.\n\n",
-                  ea.budget.c_str(), base.c_str(), kTrainScenes, c0.env.num_envs, c0.horizon, c0.max_epochs,
+                  ea.budget.c_str(), base.c_str(), scene_list(c0.scenes).c_str(), c0.env.num_envs, c0.horizon, c0.max_epochs,
                   c0.env.episode_length, (unsigned long long)c0.validation_seed, c0.eval_num_envs,
                   seed_list(c0.eval_seeds).c_str(), ea.budget.c_str(), fmt_duration(ea.elapsed_s()).c_str());
     std::string md = b;

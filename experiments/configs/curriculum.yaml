@@ -29,7 +29,7 @@ optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: c
 eval: {num_envs: 10, seeds: [1000, 2000, 3000]}
 validation: {interval: 25, num_envs: 10, seed: 77}
 task: nav
-scenes: [gate_left, gate_mid, gate_right]
+scenes: [gate_left, gate_mid, gate_right, gate_left_inner, gate_mid_left, gate_mid_right, gate_right_inner]
 env:
   scene: gate_mid
   num_envs: 33

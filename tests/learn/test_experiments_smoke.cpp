@@ -61,8 +61,9 @@ std::string without_column(const std::string& csv, const std::string& column) {
   return all;
 }
 
-// The same command again into the same folder (a resumed experiment); requires exit 0.
-void rerun_experiment(const fs::path& out, const std::string& name, const std::string& args) {
+// Runs `gradnav experiment <name> --budget tiny <args>` into `out`, its output into <out>.log; returns the exit
+// status (-1: it did not exit).
+int experiment_exit(const fs::path& out, const std::string& name, const std::string& args) {
   const fs::path gradnav = kBuild / "experiments" / "gradnav";
   const char* scenes = std::getenv("GRADNAV_SCENE_DIR");
   const std::string scene_dir = scenes && *scenes ? scenes : (kBuild / "smoke" / "scenes").string();
@@ -70,9 +71,14 @@ void rerun_experiment(const fs::path& out, const std::string& name, const std::s
                           " experiment " + name + " --budget tiny -q -o " + out.string() + " " + args + " > " +
                           (out.string() + ".log") + " 2>&1";
   const int status = std::system(cmd.c_str());
-  INFO(cmd << "\n" << read(out.string() + ".log"));
-  REQUIRE(WIFEXITED(status));
-  REQUIRE(WEXITSTATUS(status) == 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The same command again into the same folder (a resumed experiment); requires exit 0.
+void rerun_experiment(const fs::path& out, const std::string& name, const std::string& args) {
+  const int code = experiment_exit(out, name, args);
+  INFO("gradnav experiment " << name << " " << args << "\n" << read(out.string() + ".log"));
+  REQUIRE(code == 0);
 }
 
 // Runs `gradnav experiment <name> --budget tiny <args>` into a fresh folder; returns the folder.
@@ -135,7 +141,7 @@ TEST_CASE("experiment ablation --budget tiny: 2 variants x 1 scene, table, figur
   done(out);
 }
 
-TEST_CASE("experiment curriculum --budget tiny: a mixture of the three gates, evaluated on six", "[experiments][smoke]") {
+TEST_CASE("experiment curriculum --budget tiny: a mixture of seven gates, evaluated on six", "[experiments][smoke]") {
   const fs::path out = run_experiment("curriculum", "--only proposed,blind");
   check_table(out, 12);  // one row per method and evaluation scene
   const std::string table = read(out / "table.csv");
@@ -145,13 +151,24 @@ TEST_CASE("experiment curriculum --budget tiny: a mixture of the three gates, ev
   CHECK(fs::exists(out / "top_views_blind.png"));
   CHECK(read(out / "configs" / "proposed.yaml").find("gate_right") != std::string::npos);  // the mixture's scenes
   CHECK(read(out / "configs" / "blind.yaml").find("none") != std::string::npos);           // the blind control
-  // Validation flew each of the three training scenes (10 drones each), pooled.
-  CHECK(read(out / "runs" / "proposed" / "validation.csv").find(",30,") != std::string::npos);
+  // Validation flew each of the seven training scenes (10 drones each), pooled.
+  CHECK(read(out / "runs" / "proposed" / "validation.csv").find(",70,") != std::string::npos);
   // Rerun: nothing is trained again and the table is the same.
   const fs::file_time_type trained = fs::last_write_time(out / "runs" / "proposed" / "metrics.csv");
   rerun_experiment(out, "curriculum", "--only proposed,blind");
   CHECK(fs::last_write_time(out / "runs" / "proposed" / "metrics.csv") == trained);
   CHECK(read(out / "table.csv") == table);
+  done(out);
+}
+
+TEST_CASE("experiment curriculum refuses a training mixture that holds a held-out placement", "[experiments][smoke]") {
+  const fs::path out = fs::temp_directory_path() / ("gradnav_smoke_heldout_" + std::to_string(::getpid()));
+  const std::string args = "--only proposed --set '{scenes: [gate_left, gate_heldout]}'";
+  CHECK(experiment_exit(out, "curriculum", args) == 2);  // a gradnav::Error
+  const std::string log = read(out.string() + ".log");
+  INFO(log);
+  CHECK(log.find("gate_heldout, a held-out evaluation scene") != std::string::npos);
+  CHECK_FALSE(fs::exists(out / "runs"));  // refused before any training
   done(out);
 }
 

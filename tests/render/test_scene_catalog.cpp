@@ -44,7 +44,7 @@ std::string recipe_error(const TempDir& tmp, const std::string& from, const std:
 
 TEST_CASE("every scene of the catalogue loads, and every recipe file is listed", "[scene_catalog]") {
   const std::vector<std::string> names = named_scene_names();
-  REQUIRE(names.size() == 8);
+  REQUIRE(names.size() == 12);
   CHECK(names.front() == "gate_left");  // index.yaml's order
   std::set<std::string> files;
   for (const auto& entry : fs::directory_iterator(scene_catalog_dir()))
@@ -60,6 +60,10 @@ TEST_CASE("every scene of the catalogue loads, and every recipe file is listed",
     CHECK_FALSE(r.waypoints_W.empty());
     CHECK(r.long_course == (name.rfind("long_", 0) == 0));
   }
+  // Each scene has a distractor layout of its own (the held-out gates' layouts are seen in no training scene).
+  std::set<int> layouts;
+  for (const std::string& name : names) layouts.insert(named_scene(name).layout_seed);
+  CHECK(layouts.size() == names.size());
   // The numbers are the literals they were written as.
   const SceneRecipe& mid = named_scene("long_traj_mid");
   CHECK(mid.gate_W.y() == -0.1);

@@ -66,10 +66,12 @@ bool is_gate_orange(const Vector3f& c) { return c.x() > 0.6 && c.y() < 0.5 && c.
 
 }  // namespace
 
-TEST_CASE("the five named scenes of the paper and the three held-out gate scenes exist", "[scene_synth]") {
+TEST_CASE("the five named scenes of the paper, four more training gates and three held-out gates exist",
+          "[scene_synth]") {
   const auto names = named_scene_names();
   CHECK(std::set<std::string>(names.begin(), names.end()) ==
-        std::set<std::string>{"gate_left", "gate_mid", "gate_right", "gate_heldout", "gate_between", "gate_outside",
+        std::set<std::string>{"gate_left", "gate_mid", "gate_right", "gate_left_inner", "gate_mid_left",
+                              "gate_mid_right", "gate_right_inner", "gate_heldout", "gate_between", "gate_outside",
                               "long_traj_mid", "long_traj_right"});
   for (const auto& n : names) CHECK(is_named_scene(n));
   CHECK_FALSE(is_named_scene("gate_middle"));
