@@ -5,8 +5,8 @@
 // Named scenes (paper Sec. IV-C; coordinates from reference §6, training frame = W), one recipe file each in
 // render/scenes/ (scene_catalog.h):
 //   gate_left, gate_mid, gate_right   gate at y ~ +1, 0, -1.2 m (x ~ 6 m), each with its own distractors
-//   gate_left_inner, gate_mid_left,   more training placements of the curriculum between those: y = +0.85,
-//   gate_mid_right, gate_right_inner  +0.15, -0.35, -0.95 m, each with its own distractors
+//   gate_y_m105 ... gate_y_p135       ten more training placements of the curriculum between those (the name
+//                                     says y: m105 = -1.05 m, p030 = +0.30 m), each with its own distractors
 //   gate_heldout, gate_between        gate at y = +0.5 m, -0.65 m (x = 6 m; between trained positions) and
 //   gate_outside                      y = +1.8 m (outside them), each with a distractor layout of its own: never
 //                                     trained on by the curriculum, its generalization tests

@@ -1,8 +1,9 @@
 # The curriculum's config (gradnav experiment curriculum --budget small): experiments/configs/default.yaml's
-# algorithm and networks with the envs spread over the three gate scenes at once (learn/scene_mixture_env.h),
-# 400-step episodes (the gate courses are ~8 m) and the auxiliary waypoint loss that teaches the visual
-# projection where the next waypoint is (visual.aux_waypoint, learn/train_config.h). Validation runs on each
-# training scene; the evaluation seeds and the held-out gate scenes are never used to choose anything.
+# algorithm and networks with the envs spread over 13 gate scenes at once (learn/scene_mixture_env.h): the paper's
+# three gates and ten placements between them (render/scenes/gate_y_*.yaml), 400-step episodes (the gate courses
+# are ~8 m) and the auxiliary waypoint loss that teaches the visual pathway where the next waypoint is
+# (visual.aux_waypoint, visual.aux_backbone, learn/train_config.h). Validation runs on each training scene (4
+# drones each); the evaluation seeds and the held-out gate scenes are never used to choose anything.
 seed: 1
 num_threads: 1
 max_epochs: 600
@@ -27,9 +28,10 @@ cenet:
 visual: {backbone: small_cnn, weights: "", embedding: 24, aux_waypoint: 1.0, aux_backbone: true}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
 eval: {num_envs: 10, seeds: [1000, 2000, 3000]}
-validation: {interval: 25, num_envs: 10, seed: 77}
+validation: {interval: 25, num_envs: 4, seed: 77}
 task: nav
-scenes: [gate_left, gate_mid, gate_right, gate_left_inner, gate_mid_left, gate_mid_right, gate_right_inner]
+scenes: [gate_left, gate_mid, gate_right, gate_y_m105, gate_y_m095, gate_y_m085, gate_y_m045, gate_y_m035,
+         gate_y_p015, gate_y_p030, gate_y_p070, gate_y_p085, gate_y_p135]
 env:
   scene: gate_mid
   num_envs: 33

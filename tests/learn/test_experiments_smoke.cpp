@@ -141,7 +141,7 @@ TEST_CASE("experiment ablation --budget tiny: 2 variants x 1 scene, table, figur
   done(out);
 }
 
-TEST_CASE("experiment curriculum --budget tiny: a mixture of seven gates, evaluated on six", "[experiments][smoke]") {
+TEST_CASE("experiment curriculum --budget tiny: a mixture of thirteen gates, evaluated on six", "[experiments][smoke]") {
   const fs::path out = run_experiment("curriculum", "--only proposed,blind");
   check_table(out, 12);  // one row per method and evaluation scene
   const std::string table = read(out / "table.csv");
@@ -151,8 +151,8 @@ TEST_CASE("experiment curriculum --budget tiny: a mixture of seven gates, evalua
   CHECK(fs::exists(out / "top_views_blind.png"));
   CHECK(read(out / "configs" / "proposed.yaml").find("gate_right") != std::string::npos);  // the mixture's scenes
   CHECK(read(out / "configs" / "blind.yaml").find("none") != std::string::npos);           // the blind control
-  // Validation flew each of the seven training scenes (10 drones each), pooled.
-  CHECK(read(out / "runs" / "proposed" / "validation.csv").find(",70,") != std::string::npos);
+  // Validation flew each of the thirteen training scenes (4 drones each), pooled.
+  CHECK(read(out / "runs" / "proposed" / "validation.csv").find(",52,") != std::string::npos);
   // Rerun: nothing is trained again and the table is the same.
   const fs::file_time_type trained = fs::last_write_time(out / "runs" / "proposed" / "metrics.csv");
   rerun_experiment(out, "curriculum", "--only proposed,blind");

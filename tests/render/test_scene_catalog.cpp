@@ -44,7 +44,7 @@ std::string recipe_error(const TempDir& tmp, const std::string& from, const std:
 
 TEST_CASE("every scene of the catalogue loads, and every recipe file is listed", "[scene_catalog]") {
   const std::vector<std::string> names = named_scene_names();
-  REQUIRE(names.size() == 12);
+  REQUIRE(names.size() == 18);
   CHECK(names.front() == "gate_left");  // index.yaml's order
   std::set<std::string> files;
   for (const auto& entry : fs::directory_iterator(scene_catalog_dir()))

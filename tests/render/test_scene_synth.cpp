@@ -66,12 +66,13 @@ bool is_gate_orange(const Vector3f& c) { return c.x() > 0.6 && c.y() < 0.5 && c.
 
 }  // namespace
 
-TEST_CASE("the five named scenes of the paper, four more training gates and three held-out gates exist",
+TEST_CASE("the five named scenes of the paper, ten more training gates and three held-out gates exist",
           "[scene_synth]") {
   const auto names = named_scene_names();
   CHECK(std::set<std::string>(names.begin(), names.end()) ==
-        std::set<std::string>{"gate_left", "gate_mid", "gate_right", "gate_left_inner", "gate_mid_left",
-                              "gate_mid_right", "gate_right_inner", "gate_heldout", "gate_between", "gate_outside",
+        std::set<std::string>{"gate_left", "gate_mid", "gate_right", "gate_y_m105", "gate_y_m095", "gate_y_m085",
+                              "gate_y_m045", "gate_y_m035", "gate_y_p015", "gate_y_p030", "gate_y_p070",
+                              "gate_y_p085", "gate_y_p135", "gate_heldout", "gate_between", "gate_outside",
                               "long_traj_mid", "long_traj_right"});
   for (const auto& n : names) CHECK(is_named_scene(n));
   CHECK_FALSE(is_named_scene("gate_middle"));
