@@ -254,7 +254,7 @@ void register_curriculum(CLI::App& parent) {
                   c0.env.episode_length, (unsigned long long)c0.validation_seed, c0.eval_num_envs,
                   seed_list(c0.eval_seeds).c_str(), ea.budget.c_str(), fmt_duration(ea.elapsed_s()).c_str());
     std::string md = b;
-    md += "The three held-out placements are never trained on nor used to choose anything; the blind control "
+    md += "The three held-out placements are never trained on nor used to choose a checkpoint; the blind control "
           "(visual.backbone: none) shows how far the gates can be flown without vision.\n\n";
     md = paper_comparison(md, t, "The paper's simulation column (its curriculum: 5 rounds x 100 epochs, 128 envs)",
                           paper,

@@ -3,7 +3,7 @@
 # three gates and ten placements between them (render/scenes/gate_y_*.yaml), 400-step episodes (the gate courses
 # are ~8 m) and the auxiliary waypoint loss that teaches the visual pathway where the next waypoint is
 # (visual.aux_waypoint, visual.aux_backbone, learn/train_config.h). Validation runs on each training scene (4
-# drones each); the evaluation seeds and the held-out gate scenes are never used to choose anything.
+# drones each); the evaluation seeds and the held-out gate scenes are never used to choose a checkpoint.
 seed: 1
 num_threads: 1
 max_epochs: 600

@@ -24,9 +24,9 @@ cenet:
 visual: {backbone: small_cnn, weights: "", embedding: 24, aux_waypoint: 1.0, aux_backbone: true}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
 eval: {num_envs: 10, seeds: [1000, 2000, 3000]}
-validation: {interval: 25, num_envs: 10, seed: 77}
+validation: {interval: 25, num_envs: 4, seed: 77}
 task: nav
-scenes: [gate_left, gate_mid, gate_right]
+scenes: [gate_left, gate_mid, gate_right, gate_y_m105, gate_y_m095, gate_y_m085, gate_y_m045, gate_y_m035, gate_y_p015, gate_y_p030, gate_y_p070, gate_y_p085, gate_y_p135]
 env:
   scene: gate_mid
   num_envs: 33
