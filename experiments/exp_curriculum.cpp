@@ -97,16 +97,16 @@ std::optional<Eigen::Vector3d> training_gate_W(const std::string& scene) {
 // Throws gradnav::Error when a training scene is a held-out one (by name, also as a YAML path's stem) or its gate
 // lies within kHeldOutMargin_m of a held-out gate.
 void check_held_out(const std::vector<std::string>& scenes, const std::string& what) {
-  for (const EvalScene& es : kEvalScenes) {
-    if (!es.held_out) continue;
-    const Eigen::Vector3d held_W = named_scene(es.name).gate_W;
-    for (const std::string& s : scenes) {
-      if (s == es.name || fs::path(s).stem() == es.name)
+  for (const std::string& s : scenes) {
+    for (const EvalScene& es : kEvalScenes)
+      if (es.held_out && (s == es.name || fs::path(s).stem() == es.name))
         throw Error(what + ": `scenes` lists " + s + ", a held-out evaluation scene of the curriculum; train on "
                     "other placements");
-      const std::optional<Eigen::Vector3d> gate_W = training_gate_W(s);
-      if (!gate_W) continue;
-      const double d = (*gate_W - held_W).norm();
+    const std::optional<Eigen::Vector3d> gate_W = training_gate_W(s);  // read once per training scene
+    if (!gate_W) continue;
+    for (const EvalScene& es : kEvalScenes) {
+      if (!es.held_out) continue;
+      const double d = (*gate_W - named_scene(es.name).gate_W).norm();
       if (d < kHeldOutMargin_m - 1e-9)  // a decimal 0.2 m apart may be a hair below it in binary
         throw Error(what + ": the gate of training scene " + s + " is " + fmt_fixed(d, 2) + " m from that of the "
                     "held-out " + es.name + " (at least " + fmt_fixed(kHeldOutMargin_m, 2) + " m keeps it unseen)");
@@ -242,18 +242,16 @@ void register_curriculum(CLI::App& parent) {
       if (m.paper[0] >= 0)
         paper.rows.push_back({m.label, std::to_string(m.paper[0]) + "/10", std::to_string(m.paper[1]) + "/10",
                               std::to_string(m.paper[2]) + "/10"});
-    char b[1200];
-    std::snprintf(b, sizeof b,
-                  "# One policy for every gate (paper Sec. III-C.5, generalization table)\n\n"
-                  "Budget `%s`: base `%s`; per method one policy trained on a mixture of %s (%d envs spread over "
-                  "the scenes, horizon %d, %d epochs, %d-step episodes), the best of its validations on the "
-                  "training scenes (seed %llu) evaluated with %d drones on each of seeds %s per scene: success "
-                  "k/n (95 %% Wilson interval). Command: `gradnav experiment curriculum --budget %s`. Total time "
-                  "%s.\n\n",
-                  ea.budget.c_str(), base.c_str(), scene_list(c0.scenes).c_str(), c0.env.num_envs, c0.horizon, c0.max_epochs,
-                  c0.env.episode_length, (unsigned long long)c0.validation_seed, c0.eval_num_envs,
-                  seed_list(c0.eval_seeds).c_str(), ea.budget.c_str(), fmt_duration(ea.elapsed_s()).c_str());
-    std::string md = b;
+    // Concatenated, not printf'd into a fixed buffer: the scene list and the base path have no bound.
+    std::string md = "# One policy for every gate (paper Sec. III-C.5, generalization table)\n\nBudget `" + ea.budget +
+                     "`: base `" + base + "`; per method one policy trained on a mixture of " + scene_list(c0.scenes) +
+                     " (" + std::to_string(c0.env.num_envs) + " envs spread over the scenes, horizon " +
+                     std::to_string(c0.horizon) + ", " + std::to_string(c0.max_epochs) + " epochs, " +
+                     std::to_string(c0.env.episode_length) + "-step episodes), the best of its validations on the "
+                     "training scenes (seed " + std::to_string(c0.validation_seed) + ") evaluated with " +
+                     std::to_string(c0.eval_num_envs) + " drones on each of seeds " + seed_list(c0.eval_seeds) +
+                     " per scene: success k/n (95 % Wilson interval). Command: `gradnav experiment curriculum "
+                     "--budget " + ea.budget + "`. Total time " + fmt_duration(ea.elapsed_s()) + ".\n\n";
     md += "The three held-out placements are never trained on nor used to choose a checkpoint; the blind control "
           "(visual.backbone: none) shows how far the gates can be flown without vision.\n\n";
     md = paper_comparison(md, t, "The paper's simulation column (its curriculum: 5 rounds x 100 epochs, 128 envs)",
