@@ -96,13 +96,21 @@ inline VF bit_select(VI mask, VF x, VF y) {
   return out;
 }
 
-// Lanes (0 1 2 3 4 5 6 7) -> (1 0 3 2 5 4 7 6).
+// Lanes (0 1 2 3 4 5 6 7) -> (1 0 3 2 5 4 7 6) and -> (2 3 0 1 6 7 4 5).
 template <typename VI>
 inline VI swap_pairs(VI v) {
 #if defined(__clang__)
   return __builtin_shufflevector(v, v, 1, 0, 3, 2, 5, 4, 7, 6);
 #else
   return __builtin_shuffle(v, VI{1, 0, 3, 2, 5, 4, 7, 6});
+#endif
+}
+template <typename VI>
+inline VI swap_pair_pairs(VI v) {
+#if defined(__clang__)
+  return __builtin_shufflevector(v, v, 2, 3, 0, 1, 6, 7, 4, 5);
+#else
+  return __builtin_shuffle(v, VI{2, 3, 0, 1, 6, 7, 4, 5});
 #endif
 }
 
@@ -145,7 +153,7 @@ static_assert(kPad % kProjLanes == 0, "padding covers whole projection blocks");
 template <int N>
 inline typename Lanes<N>::f sqrt_lanes(typename Lanes<N>::f x) {
 #if defined(__AVX512F__)
-  if constexpr (N == 16) return _mm512_sqrt_ps(x);
+  if constexpr (N == 16) return _mm512_mask_sqrt_ps(x, 0xffff, x);  // not _mm512_sqrt_ps: GCC 12 warns on its undefined source
 #endif
 #if defined(__AVX__)
   if constexpr (N == 8) return _mm256_sqrt_ps(x);
@@ -155,16 +163,30 @@ inline typename Lanes<N>::f sqrt_lanes(typename Lanes<N>::f x) {
 }
 
 // Pixels are composited in blocks of kBlockW x kBlockH, one register of kBlock lanes (lane l: column l %
-// kBlockW, row l / kBlockW). At the small resolutions the simulator uses a splat covers a few pixels in each
-// direction, so square-ish blocks waste fewer lanes than runs of one row.
-constexpr int kBlockW = 4, kBlockH = 2, kBlock = kBlockW * kBlockH;
-static_assert(kBlock == 8, "one block is one register of 8 floats");
+// kBlockW, row l / kBlockW): 4x4 with AVX-512, 4x2 otherwise. At the small resolutions the simulator uses a
+// splat covers a few pixels in each direction, so square blocks waste fewer lanes than runs of one row (8x2
+// blocks of 16 lanes were measured 12 % slower than 4x4 at 64x36).
+#if defined(__AVX512F__)
+constexpr int kBlockH = 4, kBlockW = 4, kBlockShift = 2;
+#else
+constexpr int kBlockH = 2, kBlockW = 4, kBlockShift = 2;
+#endif
+constexpr int kBlock = kBlockW * kBlockH;
+static_assert(kBlockW == 1 << kBlockShift, "block columns by shift");
+
+// Which pixels of a block have stopped: an AVX-512 mask register (bit l = lane l), else a vector of -1 / 0 lanes.
+#if defined(__AVX512F__)
+using BlockMask = __mmask16;
+static_assert(kBlock == 16, "one mask bit per lane");
+#else
+using BlockMask = Lanes<kBlock>::i;
+#endif
 
 // The compositing state of one block: transmittance, weighted sums, and which pixels have stopped.
 struct BlockState {
   Lanes<kBlock>::f T, R, G, B, D;
-  Lanes<kBlock>::i done;  // -1 where the pixel stopped (or lies outside the image)
-  bool finished;          // every pixel stopped
+  BlockMask done;  // set where the pixel stopped (or lies outside the image)
+  bool finished;   // every pixel stopped
 };
 
 // One splat prepared for the blocks of one block row (pixel centre rows ys): the dy terms of its exponent,
@@ -180,7 +202,9 @@ inline RowSplat prepare_row(const Splat2D& g, Lanes<kBlock>::f ys) {
   // The dy terms are rounded on their own (the empty asm keeps the compiler from fusing them into the dx
   // terms), as in a per-row evaluation: the result does not depend on the block's shape.
   vf dyy = (-0.5f * g.cc) * dy * dy, dyx = g.cb * dy;
-#if defined(__AVX__)
+#if defined(__AVX512F__)
+  asm("" : "+v"(dyy), "+v"(dyx));
+#elif defined(__AVX__)
   asm("" : "+x"(dyy), "+x"(dyx));
 #else
   asm("" : "+m"(dyy), "+m"(dyx));  // without AVX the 8 lanes do not fit one register
@@ -192,24 +216,35 @@ inline RowSplat prepare_row(const Splat2D& g, Lanes<kBlock>::f ys) {
 // the 3DGS rules.
 inline void composite_step(const Splat2D& g, const RowSplat& rs, Lanes<kBlock>::f xs, BlockState& st) {
   using vf = Lanes<kBlock>::f;
-  using vi = Lanes<kBlock>::i;
   const vf dx = xs - g.u;
   const vf power = rs.dyy - rs.hca * dx * dx - rs.dyx * dx;
   vf a = g.opacity * fast_exp_lanes<kBlock>(power);
   a = a < kAlphaMax ? a : vf{} + kAlphaMax;
   const vf T = st.T;
-  const vi valid = ~st.done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
   const vf test_T = T * (1.0f - a);
+#if defined(__AVX512F__)
+  // The same rules on mask registers: no mask is ever widened into a vector.
+  const __mmask16 valid = _mm512_mask_cmp_ps_mask(__mmask16(~st.done), a, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
+  const __mmask16 stop = _mm512_mask_cmp_ps_mask(valid, test_T, _mm512_set1_ps(kTransmittanceMin), _CMP_LT_OQ);
+  const __mmask16 add = valid & ~stop;
+  const vf w = _mm512_maskz_mul_ps(add, a, T);
+  st.T = _mm512_mask_mov_ps(T, add, test_T);
+  st.done |= stop;
+  st.finished = st.done == 0xffff;
+#else
+  using vi = Lanes<kBlock>::i;
+  const vi valid = ~st.done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
   const vi stop = valid & (test_T < kTransmittanceMin);
   const vi add = valid & ~stop;
   const vf w = bit_select(add, a * T, vf{});
+  st.T = bit_select(add, test_T, T);
+  st.done |= stop;
+  st.finished = all_set(st.done);
+#endif
   st.R += g.r * w;
   st.G += g.g * w;
   st.B += g.b * w;
   st.D += g.depth * w;
-  st.T = bit_select(add, test_T, T);
-  st.done |= stop;
-  st.finished = all_set(st.done);
 }
 
 // A splat's columns of blocks [first, last] in one block row.
@@ -532,40 +567,46 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   // Widens each row's span by a hundredth of a pixel so that rounding in the span never drops a pixel that the
   // alpha test would keep (extra pixels are harmless: the alpha test rejects them).
   constexpr float kSpanMargin = 0.01f;
-  using vf = Lanes<kBlock>::f;
-  using vi = Lanes<kBlock>::i;
+  // Spans are computed for eight pixel rows at a time, whatever the block width.
+  using vf = Lanes<8>::f;
+  using vi = Lanes<8>::i;
   const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
   // Lanes (2i, 2i+1) of the row vector are block row i: the union of their spans is one shuffle away.
-  static_assert(kBlockH == 2 && kBlockW == 4, "the span union below assumes 4 x 2 blocks");
+  static_assert(kBlockH == 2 || kBlockH == 4, "the span union below takes blocks of two or four rows");
   for (std::size_t k = 0; k < m; ++k) {
     const Splat2D& g = s.sorted[k];
     const float det_conic = g.ca * g.cc - g.cb * g.cb;
     // Eight rows (four block rows) at a time, from the even row at or above y0: row y's pixel centres inside
     // the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
-    for (int y_base = g.y0 & ~1; y_base < g.y1; y_base += kBlock) {
+    for (int y_base = g.y0 & ~(kBlockH - 1); y_base < g.y1; y_base += 8) {
       const vf ys = (float(y_base) + 0.5f) + lane_index;
       const vf dy = ys - g.v;
       const vf disc = g.ca * g.q - det_conic * dy * dy;
-      const vf half = sqrt_lanes<kBlock>(disc > 0.0f ? disc : vf{}) * g.inv_ca;
+      const vf half = sqrt_lanes<8>(disc > 0.0f ? disc : vf{}) * g.inv_ca;
       const vf mid = g.u - g.cb * dy * g.inv_ca - 0.5f;
       vf lo = mid - half - kSpanMargin, hi = mid + half + kSpanMargin;
       lo = lo < 0.0f ? vf{} : (lo > float(W) ? vf{} + float(W) : lo);
       hi = hi < -1.0f ? vf{} - 1.0f : (hi > float(W - 1) ? vf{} + float(W - 1) : hi);
       const vi empty = (disc < 0.0f) | (ys < float(g.y0)) | (ys > float(g.y1));
-      vi a = -floor_lanes<kBlock>(-lo), b = floor_lanes<kBlock>(hi);
+      vi a = -floor_lanes<8>(-lo), b = floor_lanes<8>(hi);
       a = empty ? vi{} + W : a;
       b = empty ? vi{} - 1 : b;
-      const vi a_other = swap_pairs(a), b_other = swap_pairs(b);
+      vi a_other = swap_pairs(a), b_other = swap_pairs(b);
       a = a < a_other ? a : a_other;
       b = b > b_other ? b : b_other;
-      const vi ba = a >> 2, bb = b >> 2;  // block columns (kBlockW = 4; b >= -1 and -1 >> 2 = -1)
-      for (int r = 0; r < kBlock / 2 && y_base + 2 * r < g.y1; ++r) {
-        const int row = (y_base >> 1) + r;
+      if constexpr (kBlockH == 4) {
+        a_other = swap_pair_pairs(a), b_other = swap_pair_pairs(b);
+        a = a < a_other ? a : a_other;
+        b = b > b_other ? b : b_other;
+      }
+      const vi ba = a >> kBlockShift, bb = b >> kBlockShift;  // block columns (b >= -1 and -1 >> k = -1)
+      for (int r = 0; r < 8 / kBlockH && y_base + kBlockH * r < g.y1; ++r) {
+        const int row = y_base / kBlockH + r;
         SpanRecord& rec = s.records[s.row_fill[row]];
         rec.splat = std::uint32_t(k);
-        rec.first = std::int16_t(ba[2 * r]);
-        rec.last = std::int16_t(bb[2 * r]);
-        s.row_fill[row] += ba[2 * r] <= bb[2 * r];  // kept only if the span is not empty
+        rec.first = std::int16_t(ba[kBlockH * r]);
+        rec.last = std::int16_t(bb[kBlockH * r]);
+        s.row_fill[row] += ba[kBlockH * r] <= bb[kBlockH * r];  // kept only if the span is not empty
       }
     }
   }
@@ -574,25 +615,33 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   // covers, whose transmittance and sums stay in memory (a block row's state fits in the L1 cache), and blocks
   // whose pixels have all stopped are skipped. Every pixel sees its splats in depth order under the 3DGS rules,
   // exactly the per-pixel loop, kBlock pixels at a time.
-  const vf lane_x = {0, 1, 2, 3, 0, 1, 2, 3}, lane_y = {0, 0, 0, 0, 1, 1, 1, 1};
+  using bf = Lanes<kBlock>::f;
+  bf lane_x, lane_y;
+  for (int l = 0; l < kBlock; ++l) lane_x[l] = float(l % kBlockW), lane_y[l] = float(l / kBlockW);
   const Eigen::Vector3f bg = opt.background;
   s.state.resize(blocks_x);
   for (int by = 0; by < blocks_y; ++by) {
     const float y0 = float(by * kBlockH);
-    const vf ys = (y0 + 0.5f) + lane_y;
+    const bf ys = (y0 + 0.5f) + lane_y;
     for (int bx = 0; bx < blocks_x; ++bx) {
       BlockState& st = s.state[bx];
-      const vf xs = (float(bx * kBlockW) + 0.5f) + lane_x;
-      st.T = vf{} + 1.0f;
-      st.R = st.G = st.B = st.D = vf{};
-      st.done = (xs > float(W)) | (ys > float(H));  // pixels outside the image never composite
+      const bf xs = (float(bx * kBlockW) + 0.5f) + lane_x;
+      st.T = bf{} + 1.0f;
+      st.R = st.G = st.B = st.D = bf{};
+      // Pixels outside the image never composite.
+#if defined(__AVX512F__)
+      st.done = _mm512_cmp_ps_mask(xs, _mm512_set1_ps(float(W)), _CMP_GT_OQ) |
+                _mm512_cmp_ps_mask(ys, _mm512_set1_ps(float(H)), _CMP_GT_OQ);
+#else
+      st.done = (xs > float(W)) | (ys > float(H));
+#endif
       st.finished = false;
     }
     const SpanRecord* rec1 = s.records.data() + s.row_fill[by];
     for (const SpanRecord* r = s.records.data() + s.row_offset[by]; r != rec1; ++r) {
       const Splat2D& g = s.sorted[r->splat];
       const RowSplat rs = prepare_row(g, ys);
-      vf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
+      bf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
       for (int bx = r->first; bx <= r->last; ++bx, xs += float(kBlockW)) {
         BlockState& st = s.state[bx];
         if (!st.finished) composite_step(g, rs, xs, st);

@@ -1,10 +1,10 @@
 // CPU 3D Gaussian Splatting forward pass (Kerbl et al. 2023), batched over camera poses.
 //
 // Per camera: frustum culling; EWA projection of each 3D covariance with the 0.3-pixel low-pass dilation;
-// view-dependent colour from SH (degree 0-3); one depth sort; binning of each splat into the 4x2-pixel blocks
-// that its exact 1/255 support reaches, row by row; front-to-back alpha compositing, one block (8 pixels) per
-// SIMD register, with alpha clamped to 0.99, contributions below 1/255 skipped, early stop once the
-// transmittance falls below 1e-4. Every pixel sees the same splats in the same order as in the per-pixel
+// view-dependent colour from SH (degree 0-3); one depth sort; binning of each splat into the pixel blocks
+// that its exact 1/255 support reaches, row by row; front-to-back alpha compositing, one block per SIMD
+// register (4x4 pixels on AVX-512 machines, 4x2 on AVX2/SSE ones), with alpha clamped to 0.99,
+// contributions below 1/255 skipped, early stop once the transmittance falls below 1e-4. Every pixel sees the same splats in the same order as in the per-pixel
 // definition of 3DGS, so the binning and block shape change only speed, never a pixel.
 //
 // Outputs per camera, row-major [height, width] (row 0 = top), in ImageBatch:
