@@ -475,7 +475,11 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   const float lim_y = 1.3f * (0.5f * H / fy + std::abs(cy - 0.5f * H) / fy);
   const float near = opt.near_plane, far = opt.far_plane;
   // Side planes of the frustum in camera coordinates (normals pointing inward), for chunk culling.
-  const float tl = cx / fx, tr = (W - cx) / fx, tt = cy / fy, tb = (H - cy) / fy;
+  // Widened by 2 pixels: the 0.3 px^2 dilation grows a splat's 1/255 support by at most sqrt(0.3 * 2 ln 255) =
+  // 1.83 px beyond the projection of its 3D ellipsoid, which the chunk spheres bound.
+  constexpr float kCullMarginPx = 2.0f;
+  const float tl = (cx + kCullMarginPx) / fx, tr = (W - cx + kCullMarginPx) / fx, tt = (cy + kCullMarginPx) / fy,
+              tb = (H - cy + kCullMarginPx) / fy;
   const std::array<Eigen::Vector3f, 4> planes = {
       Eigen::Vector3f(1.0f, 0.0f, tl).normalized(), Eigen::Vector3f(-1.0f, 0.0f, tr).normalized(),
       Eigen::Vector3f(0.0f, 1.0f, tt).normalized(), Eigen::Vector3f(0.0f, -1.0f, tb).normalized()};

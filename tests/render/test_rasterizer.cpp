@@ -119,8 +119,8 @@ PinholeCamera square_camera(int size, double f) {
 }  // namespace
 
 TEST_CASE("rasterizer matches the brute-force oracle on random scenes", "[rasterizer]") {
-  // Image sizes that fill 4x2-pixel blocks exactly, leave a partial last block row (odd height) and a partial
-  // last block column, and one smaller than a block.
+  // Image sizes that fill the blocks' columns exactly, leave a partial last block row (odd height) and a
+  // partial last block column, and one smaller than a block.
   const auto [width, height] = GENERATE(std::pair{80, 45}, std::pair{61, 37}, std::pair{3, 1});
   const PinholeCamera cam = PinholeCamera::paper_drone(width, height);
   INFO("image " << width << "x" << height);
@@ -142,6 +142,32 @@ TEST_CASE("rasterizer matches the brute-force oracle on random scenes", "[raster
     CHECK(dmax < 5e-3f);
     // The scene is not trivially empty.
     if (width > 8) CHECK(*std::max_element(oracle.alpha.begin(), oracle.alpha.end()) > 0.9f);
+  }
+}
+
+TEST_CASE("a Gaussian just outside the image still reaches the edge pixels through the 0.3 px dilation",
+          "[rasterizer]") {
+  // A point-like Gaussian (1e-4 m) 3 m ahead whose centre projects 1 px beyond an image edge: its 3D ellipsoid
+  // is outside the frustum, but the dilation gives it a support of 1.8 px, so the oracle draws it in the edge
+  // pixels (alpha 0.9 exp(-1.5^2 / 0.6) = 0.021 at the nearest pixel centre). Frustum culling must keep it.
+  const PinholeCamera cam = square_camera(33, 30.0);  // cx = cy = 16.5: pixel row/column 16 is centred
+  const double z = 3.0, off = (16.5 + 1.0) * z / 30.0;  // 1 px beyond the edge, in metres at depth z
+  // Camera axes in W: x_C = -y_W, y_C = -z_W, z_C = +x_W.
+  const std::vector<std::pair<Eigen::Vector3f, std::size_t>> cases = {
+      {Eigen::Vector3f(z, off, 0), 16 * 33 + 0},     // left of column 0
+      {Eigen::Vector3f(z, -off, 0), 16 * 33 + 32},   // right of column 32
+      {Eigen::Vector3f(z, 0, off), 0 * 33 + 16},     // above row 0
+      {Eigen::Vector3f(z, 0, -off), 32 * 33 + 16}};  // below row 32
+  for (const auto& [p_W, edge_pixel] : cases) {
+    GaussianCloud cloud;
+    cloud.add(p_W, Eigen::Vector3f::Constant(1e-4f), Eigen::Quaternionf::Identity(), 0.9f,
+              Eigen::Vector3f(1.0f, 1.0f, 1.0f));
+    const ImageBatch img = SplatRenderer(cloud).render(cam, {camera_looking_along_x()});
+    const ImageBatch oracle = brute_force(cloud, cam, camera_looking_along_x());
+    INFO("Gaussian at " << p_W.transpose());
+    CHECK(oracle.alpha[edge_pixel] == Approx(0.9 * std::exp(-1.5 * 1.5 / 0.6)).epsilon(1e-3));
+    CHECK(img.alpha[edge_pixel] == Approx(oracle.alpha[edge_pixel]).epsilon(1e-4));
+    CHECK(max_abs_diff(img.alpha, oracle.alpha) < 1e-5f);
   }
 }
 
