@@ -263,6 +263,7 @@ struct Scratch {
   // Gaussians in the camera's view cone (1.3x the field of view, as the projection's clamp) but nearer than the
   // near plane or beyond the far plane: not drawn. Counted per camera for the one-time warning.
   std::size_t lost_near = 0, lost_far = 0;
+  std::size_t in_view = 0;  // all Gaussians in the view cone, cut or not (for the warning's threshold)
 };
 
 }  // namespace
@@ -320,6 +321,7 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, S
     for (int l = 0; l < N; ++l) {
       s.lost_near -= std::size_t(std::ptrdiff_t(cut_near[l]));
       s.lost_far -= std::size_t(std::ptrdiff_t(cut_far[l]));
+      s.in_view -= std::size_t(std::ptrdiff_t(in_view[l]));
     }
   }
   {
@@ -496,7 +498,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
 
   // 1. Cull chunks against the frustum, project the Gaussians of the others 16 at a time.
   s.splats.clear();
-  s.lost_near = s.lost_far = 0;
+  s.lost_near = s.lost_far = s.in_view = 0;
   const std::size_t n = px.size();
   for (std::size_t c = 0; c < chunk_sphere.size(); ++c) {
     const Eigen::Vector4f& sp = chunk_sphere[c];
@@ -509,6 +511,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     const std::size_t j1 = std::min(n, (c + 1) * std::size_t(kChunk));
     if (pc.z() - r > far) {  // the whole chunk lies in view beyond the far plane
       s.lost_far += j1 - c * kChunk;
+      s.in_view += j1 - c * kChunk;
       continue;
     }
     for (std::size_t j0 = c * kChunk; j0 < j1; j0 += kProjLanes) project_block(j0, cam_consts, s);
@@ -686,8 +689,8 @@ void SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen:
     if (!T.matrix().allFinite()) throw Error("render: camera pose T_WC has non-finite entries");
   const int threads = options.num_threads > 0 ? options.num_threads : omp_get_max_threads();
   const int n = int(T_WC.size());
-  std::size_t lost_near = 0, lost_far = 0;
-#pragma omp parallel num_threads(std::max(1, std::min(threads, n))) reduction(+ : lost_near, lost_far)
+  std::size_t lost_near = 0, lost_far = 0, in_view = 0;
+#pragma omp parallel num_threads(std::max(1, std::min(threads, n))) reduction(+ : lost_near, lost_far, in_view)
   {
     // Per-thread scratch kept across calls (OpenMP reuses its threads).
     static thread_local Scratch scratch;
@@ -698,13 +701,18 @@ void SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen:
                         options.alpha ? out->alpha.data() + P * i : nullptr);
       lost_near += scratch.lost_near;
       lost_far += scratch.lost_far;
+      in_view += scratch.in_view;
     }
   }
   if (options.report) {
     options.report->lost_near = lost_near;
     options.report->lost_far = lost_far;
+    options.report->in_view = in_view;
   }
-  if ((lost_near > 0 || lost_far > 0) && !impl_->warned.exchange(true))
+  // Anything beyond the far plane is a setting to fix; a few Gaussians nearer than the near plane are what a drone
+  // next to a wall always has, so those are said only when they are more than 1 % of what is in view.
+  const bool significant = lost_far > 0 || lost_near * 100 > in_view;
+  if (significant && !impl_->warned.exchange(true))
     std::fprintf(stderr,
                  "warning: render: %zu Gaussians in view were beyond the far plane (%g m) and %zu nearer than the "
                  "near plane (%g m) over %d camera%s; they are not drawn (scene YAML key far_plane sets the far "

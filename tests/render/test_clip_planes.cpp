@@ -77,6 +77,25 @@ TEST_CASE("Gaussians cut by the far or near plane are counted and warned about o
   CHECK(*std::max_element(img.alpha.begin(), img.alpha.end()) > 0.5f);
 }
 
+TEST_CASE("a few Gaussians nearer than the near plane are counted but not warned about", "[clip_planes]") {
+  // A camera beside a wall of 200 Gaussians, one of them 2 cm from the lens: 1 of 201 in view (0.5 %) is cut.
+  test::TempDir tmp("clip_planes_wall");
+  GaussianCloud c;
+  for (int i = 0; i < 200; ++i)
+    c.add({3.0f, -1.0f + 0.01f * i, 0.0f}, {0.02f, 0.02f, 0.02f}, Eigen::Quaternionf::Identity(), 0.9f, {1, 1, 1});
+  c.add({0.02f, 0, 0}, {0.01f, 0.01f, 0.01f}, Eigen::Quaternionf::Identity(), 0.9f, {1, 1, 1});
+  const SplatRenderer renderer(c);
+  RenderReport report;
+  RenderOptions o;
+  o.report = &report;
+  const std::string err =
+      stderr_of(tmp, [&] { renderer.render(PinholeCamera::paper_drone(32, 18), {looking_along_x()}, o); });
+  CHECK(report.lost_near == 1);
+  CHECK(report.lost_far == 0);
+  CHECK(report.in_view == 201);
+  CHECK(err.empty());
+}
+
 TEST_CASE("a scene's far plane is twice its bounds' diagonal unless the YAML sets far_plane", "[clip_planes]") {
   SceneSpec s;
   s.bounds_W = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(12, 4, 3));
