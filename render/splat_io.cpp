@@ -823,13 +823,13 @@ std::string format_stats(const CloudStats& s) {
   if (s.count == 0) return out;
   const Eigen::Vector3f lo = s.bounds.min(), hi = s.bounds.max(), ext = hi - lo;
   std::snprintf(buf, sizeof buf,
-                "bounds:     min (%.3f, %.3f, %.3f)  max (%.3f, %.3f, %.3f)  size (%.3f, %.3f, %.3f) m\n", lo.x(),
+                "bounds:     min (%.3f, %.3f, %.3f)  max (%.3f, %.3f, %.3f)  size (%.3f, %.3f, %.3f) (file units)\n", lo.x(),
                 lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), ext.x(), ext.y(), ext.z());
   out += buf;
   std::snprintf(buf, sizeof buf, "opacity:    min %.4f  mean %.4f  max %.4f\n", s.opacity_min, s.opacity_mean,
                 s.opacity_max);
   out += buf;
-  std::snprintf(buf, sizeof buf, "scale (largest axis): min %.4g  median %.4g  max %.4g m\n", s.scale_min,
+  std::snprintf(buf, sizeof buf, "scale (largest axis): min %.4g  median %.4g  max %.4g (file units)\n", s.scale_min,
                 s.scale_median, s.scale_max);
   out += buf;
   return out;

@@ -529,6 +529,8 @@ TEST_CASE("compute_stats reports count, bounds, SH degree, opacity and largest-a
   CHECK(s.scale_max == Approx(2.0f));
   const std::string text = gradnav::format_stats(s);
   CHECK_THAT(text, Contains("3") && Contains("SH degree 0") && Contains("median 1"));
+  // The file's coordinates as stored: a capture's units are not metres until `scene import` says how many.
+  CHECK_THAT(text, Contains("(file units)") && !Contains(" m\n"));
   CHECK_THAT(gradnav::format_stats(gradnav::compute_stats(GaussianCloud())), Contains("0"));
 }
 
