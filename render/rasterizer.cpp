@@ -96,21 +96,14 @@ inline VF bit_select(VI mask, VF x, VF y) {
   return out;
 }
 
-// Lanes (0 1 2 3 4 5 6 7) -> (1 0 3 2 5 4 7 6) and -> (2 3 0 1 6 7 4 5).
-template <typename VI>
-inline VI swap_pairs(VI v) {
+// Lane l of the result is lane l ^ X of v: X = 1 swaps neighbours (0 1 2 3 ... -> 1 0 3 2 ...), X = 2 swaps pairs
+// of neighbours (-> 2 3 0 1 ...).
+template <int X, typename VI>
+inline VI swap_lanes(VI v) {
 #if defined(__clang__)
-  return __builtin_shufflevector(v, v, 1, 0, 3, 2, 5, 4, 7, 6);
+  return __builtin_shufflevector(v, v, 0 ^ X, 1 ^ X, 2 ^ X, 3 ^ X, 4 ^ X, 5 ^ X, 6 ^ X, 7 ^ X);
 #else
-  return __builtin_shuffle(v, VI{1, 0, 3, 2, 5, 4, 7, 6});
-#endif
-}
-template <typename VI>
-inline VI swap_pair_pairs(VI v) {
-#if defined(__clang__)
-  return __builtin_shufflevector(v, v, 2, 3, 0, 1, 6, 7, 4, 5);
-#else
-  return __builtin_shuffle(v, VI{2, 3, 0, 1, 6, 7, 4, 5});
+  return __builtin_shuffle(v, VI{0 ^ X, 1 ^ X, 2 ^ X, 3 ^ X, 4 ^ X, 5 ^ X, 6 ^ X, 7 ^ X});
 #endif
 }
 
@@ -598,11 +591,11 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       vi a = -floor_lanes<8>(-lo), b = floor_lanes<8>(hi);
       a = empty ? vi{} + W : a;
       b = empty ? vi{} - 1 : b;
-      vi a_other = swap_pairs(a), b_other = swap_pairs(b);
+      vi a_other = swap_lanes<1>(a), b_other = swap_lanes<1>(b);
       a = a < a_other ? a : a_other;
       b = b > b_other ? b : b_other;
       if constexpr (kBlockH == 4) {
-        a_other = swap_pair_pairs(a), b_other = swap_pair_pairs(b);
+        a_other = swap_lanes<2>(a), b_other = swap_lanes<2>(b);
         a = a < a_other ? a : a_other;
         b = b > b_other ? b : b_other;
       }
