@@ -159,10 +159,11 @@ inline typename Lanes<N>::f sqrt_lanes(typename Lanes<N>::f x) {
 // kBlockW, row l / kBlockW): 4x4 with AVX-512, 4x2 otherwise. At the small resolutions the simulator uses a
 // splat covers a few pixels in each direction, so square blocks waste fewer lanes than runs of one row (8x2
 // blocks of 16 lanes were measured 12 % slower than 4x4 at 64x36).
+constexpr int kBlockW = 4, kBlockShift = 2;
 #if defined(__AVX512F__)
-constexpr int kBlockH = 4, kBlockW = 4, kBlockShift = 2;
+constexpr int kBlockH = 4;
 #else
-constexpr int kBlockH = 2, kBlockW = 4, kBlockShift = 2;
+constexpr int kBlockH = 2;
 #endif
 constexpr int kBlock = kBlockW * kBlockH;
 static_assert(kBlockW == 1 << kBlockShift, "block columns by shift");
@@ -571,13 +572,14 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   using vf = Lanes<8>::f;
   using vi = Lanes<8>::i;
   const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
-  // Lanes (2i, 2i+1) of the row vector are block row i: the union of their spans is one shuffle away.
+  // Lanes kBlockH i .. kBlockH i + kBlockH - 1 of the row vector are block row i: the union of their spans is one
+  // shuffle away (two for blocks of four rows).
   static_assert(kBlockH == 2 || kBlockH == 4, "the span union below takes blocks of two or four rows");
   for (std::size_t k = 0; k < m; ++k) {
     const Splat2D& g = s.sorted[k];
     const float det_conic = g.ca * g.cc - g.cb * g.cb;
-    // Eight rows (four block rows) at a time, from the even row at or above y0: row y's pixel centres inside
-    // the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
+    // Eight rows (8 / kBlockH block rows) at a time, from the first row of y0's block row: row y's pixel centres
+    // inside the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
     for (int y_base = g.y0 & ~(kBlockH - 1); y_base < g.y1; y_base += 8) {
       const vf ys = (float(y_base) + 0.5f) + lane_index;
       const vf dy = ys - g.v;
