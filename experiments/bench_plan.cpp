@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/allocator.h"
 #include "core/error.h"
 #include "planning/planner.h"
 #include "render/scene_synth.h"
@@ -83,6 +84,7 @@ SynthScene slalom_scene() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  gradnav::retain_freed_memory();
   int runs = 3;
   bool planners = true;
   unsigned iterations = 0;  // 0: each planner's default budget

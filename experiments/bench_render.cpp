@@ -13,6 +13,7 @@
 #include <thread>
 #include <ctime>
 
+#include "core/allocator.h"
 #include "core/conventions.h"
 #include "render/rasterizer.h"
 #include "render/scene_synth.h"
@@ -73,6 +74,7 @@ Timing time_batches(const SplatRenderer& r, const PinholeCamera& cam, const std:
 }  // namespace
 
 int main(int argc, char** argv) {
+  gradnav::retain_freed_memory();
   std::string scene = "long_traj_mid";
   int repeats = 15, threads = 0, batch = 128;
   std::vector<int> sizes = {10000, 100000, 1000000};

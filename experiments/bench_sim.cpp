@@ -5,19 +5,16 @@
 //   bench_sim [--scene long_traj_mid] [--envs 128] [--steps 64] [--horizon 32] [--horizons 2] [--threads 0]
 //             [--width 64 --height 36] [--reference plan|route] [--policy tracking|random]
 //             [--spread 1|0]   (spread the envs along the course, or all at the start)
-#include <malloc.h>
-
 #include <cstdio>
 #include <string>
 
+#include "core/allocator.h"
 #include "experiments/sim_timing.h"
 
 using namespace gradnav;
 
 int main(int argc, char** argv) {
-  // Big temporaries go back to the OS on every free by default; keeping them steadies timings (DESIGN §2).
-  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
-  mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
+  retain_freed_memory();
   experiments::SimTimingOptions opt;
   sim::NavEnvConfig& cfg = opt.env;
   std::string reference = "plan", policy_name = "tracking";

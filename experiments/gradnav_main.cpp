@@ -2,10 +2,12 @@
 #include <cstdio>
 #include <exception>
 
+#include "core/allocator.h"
 #include "core/error.h"
 #include "experiments/commands.h"
 
 int main(int argc, char** argv) {
+  gradnav::retain_freed_memory();
   CLI::App app{"gradnav: vision-based drone navigation in Gaussian-splat scenes (GRaD-Nav in C++)"};
   app.require_subcommand(1);
   gradnav::cli::register_scene_commands(app);

@@ -1,6 +1,6 @@
 # One test executable per module; tests/<module>/*.cpp, sharing one Catch2 main.
 add_library(gradnav_test_main STATIC test_main.cpp)
-target_link_libraries(gradnav_test_main PUBLIC Catch2::Catch2)
+target_link_libraries(gradnav_test_main PUBLIC Catch2::Catch2 gradnav_core)
 foreach(module core render planning sim learn)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp)
   if(_srcs AND TARGET gradnav_${module})
