@@ -10,9 +10,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <limits>
+#include <optional>
 #include <sstream>
 
+#include <ATen/CPUGeneratorImpl.h>
+
+#include "learn/agent.h"
 #include "learn/envs.h"
 #include "learn/evaluate.h"
 #include "core/file_io.h"
@@ -186,40 +191,125 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
   const auto validation_due = [&](int epoch) {
     return validating && epoch > 0 && (epoch % cfg.validation_interval == 0 || epoch == until);
   };
-  // Validates the trainer's policy as that of `epoch` (collective: every rank calls it).
+  // The validation envs of one validation: a fresh env per scene each time (a reused env would draw new starts
+  // and dynamics on reset), so epoch E's result is `gradnav eval --seeds <validation.seed>` of that epoch's policy.
+  // A scene mixture validates on each of its scenes, pooled.
+  EvalOptions vo;
+  vo.num_envs = cfg.validation_num_envs;
+  vo.frames = false;
+  vo.num_threads = cfg.num_threads;
+  const auto validation_envs = [&] {
+    std::vector<std::unique_ptr<sim::NavEnv>> envs;
+    for (const std::string& scene : cfg.scenes.empty() ? std::vector<std::string>{cfg.env.scene} : cfg.scenes) {
+      EvalOptions o = vo;
+      o.scene = scene;
+      envs.push_back(make_nav_env(eval_env_config(cfg, o, cfg.validation_seed)));
+    }
+    torch::set_num_threads(cfg.num_threads);  // building an env set its render thread count
+    return envs;
+  };
+  const auto run_validation = [vo](const Agent& agent, const std::vector<std::unique_ptr<sim::NavEnv>>& envs) {
+    std::vector<EvalResult> per_scene;
+    for (const auto& env : envs) per_scene.push_back(evaluate(agent, *env, vo));
+    return pool_results(std::move(per_scene));
+  };
+  // Appends a validation to validation.csv and says it; true when it beats the best so far (root only).
+  const auto record_validation = [&](int epoch, const EvalResult& r) {
+    std::ofstream(val_csv, std::ios::app) << epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
+                                          << r.reward_std << "\n";
+    const bool improved = val_best.beaten_by(r.k, r.reward_mean);
+    if (improved) val_best = {epoch, r.k, r.n, r.reward_mean, val_best.last_epoch};
+    val_best.last_epoch = epoch;
+    if (!quiet && !tty)
+      std::printf("%svalidation at epoch %d: %s (best %d/%d at epoch %d)\n", label.c_str(), epoch,
+                  eval_summary_line(r).c_str(), val_best.k, val_best.n, val_best.epoch);
+    return improved;
+  };
+  // Validates the trainer's policy as that of `epoch`, now (collective: every rank calls it).
   const auto validate = [&](int epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     // Rank 0 validates (the ranks hold the same policy) and tells the others whether to save best_val.pt.
     bool improved = false;
-    EvalResult r;
-    if (root) {
-      EvalOptions vo;
-      vo.num_envs = cfg.validation_num_envs;
-      vo.frames = false;
-      vo.num_threads = cfg.num_threads;
-      // A fresh env each time: the same starts and dynamics at every validation (a reused env would draw new
-      // ones on reset), so epoch E's result is `gradnav eval --seeds <validation.seed>` of that epoch's policy.
-      // A scene mixture validates on each of its scenes, pooled.
-      std::vector<EvalResult> per_scene;
-      for (const std::string& scene : cfg.scenes.empty() ? std::vector<std::string>{cfg.env.scene} : cfg.scenes) {
-        vo.scene = scene;
-        const std::unique_ptr<sim::NavEnv> val_env = make_nav_env(eval_env_config(cfg, vo, cfg.validation_seed));
-        per_scene.push_back(evaluate(trainer.agent(), *val_env, vo));
-      }
-      r = pool_results(std::move(per_scene));
-      std::ofstream(val_csv, std::ios::app) << epoch << "," << r.k << "," << r.n << "," << r.reward_mean << ","
-                                            << r.reward_std << "\n";
-      improved = val_best.beaten_by(r.k, r.reward_mean);
-      if (improved) val_best = {epoch, r.k, r.n, r.reward_mean, val_best.last_epoch};
-      val_best.last_epoch = epoch;
-    }
+    if (root) improved = record_validation(epoch, run_validation(trainer.agent(), validation_envs()));
     improved = dist::sum_across(group, {improved ? 1.0 : 0.0})[0] > 0.5;
     if (improved) trainer.save(ckpt + "/best_val.pt");
     sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!quiet && !tty)
-      std::printf("%svalidation at epoch %d: %s (best %d/%d at epoch %d)\n", label.c_str(), epoch,
-                  eval_summary_line(r).c_str(), val_best.k, val_best.n, val_best.epoch);
   };
+
+  // In a single-process run a validation runs on a thread of its own beside the next epochs' training (at a lower
+  // priority, so it takes the core that the learner's one-thread stages leave idle): the policy of epoch E is
+  // saved to checkpoints/validating_epoch_E.pt, which becomes best_val.pt if it wins. The training does not
+  // depend on validations, so its results are the same as with validations in line; one validation at a time
+  // (the next waits for it), and the last before train_epochs returns. A run killed while one was in flight
+  // validates that file first when it resumes. validation_seconds counts only the time the training waited.
+  const bool background = validating && group.world_size() == 1;
+  struct InFlight {
+    int epoch;
+    std::string checkpoint;
+    std::vector<std::unique_ptr<sim::NavEnv>> envs;
+    std::future<EvalResult> result;
+  };
+  std::unique_ptr<Agent> snapshot;  // the validated policy, loaded from its checkpoint (outlives in_flight)
+  std::optional<InFlight> in_flight;
+  const auto load_snapshot = [&](const std::string& checkpoint) {
+    if (!snapshot) {
+      // Building networks draws their initial weights from LibTorch's global generator, which the training draws
+      // from too: restore it, so that the training's random numbers are the same as without this copy.
+      at::Generator gen = at::detail::getDefaultCPUGenerator();
+      const at::Tensor state = gen.get_state();
+      snapshot = std::make_unique<Agent>(cfg, trainer.agent().obs_dim());
+      gen.set_state(state);
+    }
+    snapshot->load_weights(checkpoint);
+  };
+  const auto conclude = [&](int epoch, const std::string& checkpoint, const EvalResult& r) {
+    if (record_validation(epoch, r)) fs::rename(checkpoint, ckpt + "/best_val.pt");
+    else fs::remove(checkpoint);
+  };
+  const auto finish_in_flight = [&](bool wait) {
+    if (!in_flight) return;
+    if (!wait && in_flight->result.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    const EvalResult r = in_flight->result.get();
+    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    conclude(in_flight->epoch, in_flight->checkpoint, r);
+    in_flight.reset();
+  };
+  const auto start_validation = [&](int epoch) {
+    finish_in_flight(true);
+    const auto t0 = std::chrono::steady_clock::now();
+    InFlight& v = in_flight.emplace(
+        InFlight{epoch, ckpt + "/validating_epoch_" + std::to_string(epoch) + ".pt", validation_envs(), {}});
+    trainer.save(v.checkpoint);
+    load_snapshot(v.checkpoint);
+    const int threads = cfg.num_threads;
+    v.result = std::async(std::launch::async, [&agent = *snapshot, &envs = v.envs, &run_validation, threads] {
+      if (::nice(10) == -1) {}  // this thread and the render threads it starts; failure leaves it as it was
+      torch::set_num_threads(threads);
+      return run_validation(agent, envs);
+    });
+    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  // Killed while a validation ran beside the training: that one first (the rows after the resume epoch are gone).
+  if (background && fs::is_directory(ckpt)) {
+    std::vector<std::pair<int, std::string>> left;
+    for (const auto& entry : fs::directory_iterator(ckpt)) {
+      const std::string name = entry.path().filename().string();
+      int e = -1;
+      if (std::sscanf(name.c_str(), "validating_epoch_%d.pt", &e) == 1) left.emplace_back(e, entry.path().string());
+    }
+    std::sort(left.begin(), left.end());
+    for (const auto& [e, file] : left) {
+      if (e > val_best.last_epoch && e <= first) {
+        const auto t0 = std::chrono::steady_clock::now();
+        load_snapshot(file);
+        conclude(e, file, run_validation(*snapshot, validation_envs()));
+        sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      } else {
+        fs::remove(file);
+      }
+    }
+  }
   // Killed between an epoch's last.pt and its validation: that validation first, as the uninterrupted run had it.
   const bool missed = root && validation_due(first) && val_best.last_epoch < first;
   if (dist::sum_across(group, {missed ? 1.0 : 0.0})[0] > 0.5) validate(first);
@@ -260,7 +350,12 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
     const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_save).count();
     sum.checkpoint_seconds += save_s;
     sum.seconds += save_s;
-    if (validation_due(st.epoch)) validate(st.epoch);
+    if (background) {
+      finish_in_flight(false);
+      if (validation_due(st.epoch)) start_validation(st.epoch);
+    } else if (validation_due(st.epoch)) {
+      validate(st.epoch);
+    }
     const double eta = sum.seconds / sum.epochs_run * (until - st.epoch);
     const int width = 24, filled = int(width * double(st.epoch - first) / std::max(1, until - first));
     char line[512];
@@ -273,6 +368,7 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
       std::printf("%s\n", line);
     std::fflush(stdout);
   }
+  finish_in_flight(true);
   if (tty && sum.epochs_run > 0) std::printf("\n");
   if (root && validating && val_best.epoch >= 0 && fs::exists(ckpt + "/best_val.pt")) {
     sum.best_val_checkpoint = ckpt + "/best_val.pt";

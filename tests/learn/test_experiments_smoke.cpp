@@ -318,6 +318,21 @@ TEST_CASE("gradnav train with validation: best_val.pt is the best validated epoc
     CHECK(summary.find("best_val_epoch: -1") == std::string::npos);
     CHECK(summary.find("best_val.pt") != std::string::npos);
   }
+  // Killed while epoch 3's validation ran beside the training (validations run on a thread of their own): its
+  // checkpoints/validating_epoch_3.pt is validated first on resume, once, and then gone; a leftover from beyond the
+  // resume epoch is dropped.
+  {
+    const std::string all = read(run / "validation.csv");
+    const std::size_t cut = all.rfind('\n', all.size() - 2) + 1;
+    std::ofstream(run / "validation.csv", std::ios::trunc) << all.substr(0, cut);
+    fs::copy_file(run / "checkpoints" / "last.pt", run / "checkpoints" / "validating_epoch_3.pt");
+    fs::copy_file(run / "checkpoints" / "last.pt", run / "checkpoints" / "validating_epoch_9.pt");
+    train("--config " + (run / "config.yaml").string() + " --resume " + (run / "checkpoints" / "last.pt").string() +
+          " --epochs 3 -o " + run.string());
+    CHECK(read(run / "validation.csv") == all);
+    CHECK_FALSE(fs::exists(run / "checkpoints" / "validating_epoch_3.pt"));
+    CHECK_FALSE(fs::exists(run / "checkpoints" / "validating_epoch_9.pt"));
+  }
   // The validation seed may not be the evaluation's.
   {
     std::ofstream f(dir / "clash.yaml");
