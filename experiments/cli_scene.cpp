@@ -147,6 +147,7 @@ void register_import(CLI::App* scene) {
     std::string capture, out, up, name;
     double scale = 0, height = 0;
     std::vector<double> crop;
+    bool keep_yaw = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = scene->add_subcommand(
@@ -162,6 +163,8 @@ void register_import(CLI::App* scene) {
   cmd->add_option("--crop", a->crop, "xmin ymin zmin xmax ymax zmax: analyse only this box, in the capture's own "
                                      "coordinates (as `scene info CAPTURE` prints them)")
       ->expected(6);
+  cmd->add_flag("--keep-yaw", a->keep_yaw, "Keep the capture's horizontal axes (default: turn about up to the dense "
+                                           "region's smallest footprint, so a room's walls run along x and y)");
   cmd->add_option("--name", a->name, "Scene name (default: the YAML's file name)");
   cmd->callback([a] {
     SplatReadReport report;
@@ -170,6 +173,7 @@ void register_import(CLI::App* scene) {
     if (!a->up.empty()) o.up_F = parse_axis(a->up, "--up");
     if (a->scale > 0) o.scale = a->scale;
     if (a->height > 0) o.height_m = a->height;
+    o.align_yaw = !a->keep_yaw;
     if (!a->crop.empty()) {
       const Eigen::Vector3d lo(a->crop[0], a->crop[1], a->crop[2]), hi(a->crop[3], a->crop[4], a->crop[5]);
       if ((hi - lo).minCoeff() <= 0) throw Error("--crop: max must exceed min on every axis");

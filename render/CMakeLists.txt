@@ -13,3 +13,6 @@ target_compile_options(gradnav_render PRIVATE -Wno-psabi)
 # overrides the folder for a binary run elsewhere (render/scene_catalog.h).
 set_source_files_properties(scene_catalog.cpp PROPERTIES
   COMPILE_DEFINITIONS GRADNAV_SCENE_CATALOG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
+# GCC 12 reports false -Wmaybe-uninitialized inside Eigen's AVX-512 packet code (FromTwoVectors' SVD), as for
+# experiments/exp_latent_pca.cpp.
+set_source_files_properties(capture_import.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

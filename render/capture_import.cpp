@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 #include "core/error.h"
 
@@ -21,6 +23,13 @@ double quantile(std::vector<double> v, double q) {
   const std::size_t k = std::min(v.size() - 1, std::size_t(q * double(v.size() - 1) + 0.5));
   std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
   return v[k];
+}
+
+// The robust search range of one coordinate: its central 90 %, widened by half that on each side (far floaters fall
+// outside it).
+std::pair<double, double> search_range(const std::vector<double>& v) {
+  const double q05 = quantile(v, 0.05), q95 = quantile(v, 0.95), w = std::max(q95 - q05, 1e-9);
+  return {q05 - 0.5 * w, q95 + 0.5 * w};
 }
 
 const char* axis_name(const Eigen::Vector3d& u) {
@@ -92,9 +101,7 @@ CaptureFrame analyze_capture(const GaussianCloud& cloud, const CaptureImportOpti
     std::vector<double> c(pts.size());
     for (int a = 0; a < 3; ++a) {
       for (std::size_t i = 0; i < pts.size(); ++i) c[i] = pts[i][a];
-      const double q05 = quantile(c, 0.05), q95 = quantile(c, 0.95), w = std::max(q95 - q05, 1e-9);
-      lo[a] = q05 - 0.5 * w;
-      hi[a] = q95 + 0.5 * w;
+      std::tie(lo[a], hi[a]) = search_range(c);
     }
     const Eigen::AlignedBox3d search(lo, hi);
     std::vector<Eigen::Vector3d> in;
@@ -137,6 +144,51 @@ CaptureFrame analyze_capture(const GaussianCloud& cloud, const CaptureImportOpti
                       "; pass --up to choose another)");
   }
   f.q_WF = Eigen::Quaterniond::FromTwoVectors(f.up_F, Eigen::Vector3d::UnitZ()).normalized();
+
+  // 3b. Horizontal axes: the turn about up that gives the dense region its smallest footprint, so that a room's walls
+  // run along x and y (its bounds then hug it). Searched in 1 degree steps over a quarter turn, on at most 100k of
+  // the Gaussians; kept at zero unless it shrinks the footprint by more than 2 %.
+  if (o.align_yaw) {
+    const Eigen::Matrix3d R_up = f.q_WF.toRotationMatrix();
+    const std::size_t stride = std::max<std::size_t>(1, p.size() / 100000);
+    std::vector<Eigen::Vector2d> h;
+    for (std::size_t i = 0; i < p.size(); i += stride) h.push_back((R_up * p[i]).head<2>());
+    // The footprint at a turn: the 0.5 %-99.5 % extents inside the robust search box, as dense_box does.
+    const auto extents = [&](double yaw) {
+      const double c = std::cos(yaw), s = std::sin(yaw);
+      std::vector<Eigen::Vector2d> r(h.size());
+      for (std::size_t i = 0; i < h.size(); ++i) r[i] = {c * h[i].x() - s * h[i].y(), s * h[i].x() + c * h[i].y()};
+      Eigen::Vector2d lo, hi, e;
+      std::vector<double> v(r.size());
+      for (int a = 0; a < 2; ++a) {
+        for (std::size_t i = 0; i < r.size(); ++i) v[i] = r[i][a];
+        std::tie(lo[a], hi[a]) = search_range(v);
+      }
+      std::vector<double> in[2];
+      for (const auto& x : r)
+        if (x.x() >= lo.x() && x.x() <= hi.x() && x.y() >= lo.y() && x.y() <= hi.y())
+          for (int a = 0; a < 2; ++a) in[a].push_back(x[a]);
+      for (int a = 0; a < 2; ++a) e[a] = quantile(in[a], 0.995) - quantile(in[a], 0.005);
+      return e;
+    };
+    const Eigen::Vector2d e0 = extents(0.0);
+    double best_yaw = 0.0, best_area = e0.prod();
+    for (int deg = 1; deg < 90; ++deg) {
+      const double yaw = deg * M_PI / 180.0, area = extents(yaw).prod();
+      if (area < best_area) best_area = area, best_yaw = yaw;
+    }
+    if (best_area < 0.98 * e0.prod()) {
+      const Eigen::Vector2d e = extents(best_yaw);
+      if (e.y() > e.x()) best_yaw += 0.5 * M_PI;  // the long side along x
+      f.q_WF = (Eigen::Quaterniond(Eigen::AngleAxisd(best_yaw, Eigen::Vector3d::UnitZ())) * f.q_WF).normalized();
+      f.notes.push_back(fmt("horizontal axes: turned %.0f deg about up, where the dense region's footprint is "
+                            "smallest (%.0f %% of the capture's axes'); --keep-yaw keeps the capture's",
+                            best_yaw * 180.0 / M_PI, 100.0 * best_area / e0.prod()));
+    } else {
+      f.notes.push_back("horizontal axes: the capture's (no turn about up shrinks the dense region's footprint by "
+                        "more than 2 %)");
+    }
+  }
   const Eigen::Matrix3d R_WF = f.q_WF.toRotationMatrix();
 
   // The dense region again, in the rotated frame (axis-aligned there), before scaling.

@@ -5,6 +5,9 @@
 //  - Up: given (`up_F`), or guessed from the dense region's shape: its thinnest axis, with the sign of the common
 //    convention for that axis (y -> -y, as COLMAP/OpenCV cameras are y-down; z -> +z; x -> +x). The rotation is the
 //    smallest one taking up_F to +z_W.
+//  - Horizontal axes: then turned about up by the angle (1 degree steps) that gives the dense region the smallest
+//    footprint, the long side along x, so a room's walls run along x and y; no turn unless it shrinks the footprint
+//    by more than 2 % (`align_yaw` false keeps the capture's axes).
 //  - Dense region: captures carry far floaters (background, sky, optimisation debris). The region is found in two
 //    steps: the central 90% of the Gaussians per axis, widened by half its size on each side, bounds the search;
 //    inside it, the 0.5% and 99.5% quantiles per axis (of Gaussians with opacity >= 0.05) give the dense box.
@@ -32,6 +35,7 @@ struct CaptureImportOptions {
   std::optional<double> scale;                   // metres per capture unit (> 0)
   std::optional<double> height_m;                // the dense region's height in metres (> 0); excludes `scale`
   std::optional<Eigen::AlignedBox3d> crop_F;     // only Gaussians inside this box of F are analysed
+  bool align_yaw = true;                         // turn about up to the smallest footprint (see above)
 };
 
 struct CaptureFrame {

@@ -72,6 +72,34 @@ TEST_CASE("without --up the thin axis is up (y: COLMAP's -y); --height-m sets th
   CHECK(says_guessed);
 }
 
+TEST_CASE("a capture turned about its up axis is turned back, so the bounds hug the room", "[capture_import]") {
+  // The room turned 30 degrees about the vertical before it is written as a capture.
+  GaussianCloud turned = room().cloud;
+  turned.transform(1.0, Eigen::AngleAxisd(30.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                   Eigen::Vector3d::Zero());
+  const GaussianCloud cap = make_capture_like(turned);
+  CaptureImportOptions o;
+  o.up_F = -Eigen::Vector3d::UnitY();
+  o.scale = 1.0 / CaptureStyle{}.units_per_metre;
+  const CaptureFrame f = analyze_capture(cap, o);
+  // W' = R_z(yaw) W up to a shift, with yaw 0 or 180 degrees within the 1 degree search step: the room's x along x.
+  const Eigen::Matrix3d R = f.q_WF.toRotationMatrix() * colmap_from_world() *
+                            Eigen::AngleAxisd(30.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  CHECK(std::abs(R(0, 0)) > std::cos(1.0 * M_PI / 180.0));
+  CHECK(R.col(2).isApprox(Eigen::Vector3d::UnitZ(), 1e-9));
+  CHECK(f.dense_W.sizes().x() == Approx(16.0).margin(0.5));
+  CHECK(f.dense_W.sizes().y() == Approx(6.0).margin(0.5));
+  bool says_turned = false;
+  for (const auto& n : f.notes) says_turned |= n.find("turned 150 deg") != std::string::npos ||
+                                               n.find("turned 330 deg") != std::string::npos ||
+                                               n.find("turned 330") != std::string::npos;
+  CHECK(says_turned);
+  // Keeping the capture's axes leaves the room diagonal in its box: a footprint far larger than 16 m x 6 m.
+  o.align_yaw = false;
+  const CaptureFrame kept = analyze_capture(cap, o);
+  CHECK(kept.dense_W.sizes().x() * kept.dense_W.sizes().y() > 1.5 * 16.0 * 6.0);
+}
+
 TEST_CASE("capture import refuses contradictory options and empty crops", "[capture_import]") {
   CaptureImportOptions o;
   o.scale = 1.0;
