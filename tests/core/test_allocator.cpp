@@ -11,9 +11,21 @@
 #include <malloc.h>
 #endif
 
+// Under AddressSanitizer malloc is the sanitizer's own allocator, which mallopt does not steer.
+#if defined(__SANITIZE_ADDRESS__)
+#define GRADNAV_OWN_MALLOC 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define GRADNAV_OWN_MALLOC 0
+#endif
+#endif
+#ifndef GRADNAV_OWN_MALLOC
+#define GRADNAV_OWN_MALLOC 1
+#endif
+
 TEST_CASE("a freed 16 MiB block stays in the heap for the next allocation", "[allocator]") {
-#if !defined(__GLIBC__)
-  SUCCEED("GRADNAV_SKIPPED: not glibc, retain_freed_memory is a no-op");
+#if !defined(__GLIBC__) || !GRADNAV_OWN_MALLOC
+  WARN("GRADNAV_SKIPPED: not glibc's malloc (another C library or a sanitizer's allocator): nothing to check");
 #else
   gradnav::retain_freed_memory();
   constexpr std::size_t kBytes = 16u << 20;
