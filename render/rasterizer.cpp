@@ -118,6 +118,20 @@ inline bool all_set(VI mask) {
   return all != 0;
 }
 
+// Whether any lane of a mask is set.
+template <typename VI>
+inline bool any_set(VI mask) {
+#if defined(__AVX512F__)
+  if constexpr (sizeof(VI) == 64) return _mm512_test_epi32_mask(__m512i(mask), __m512i(mask)) != 0;
+#endif
+#if defined(__AVX__)
+  if constexpr (sizeof(VI) == 32) return !_mm256_testz_si256(__m256i(mask), __m256i(mask));
+#endif
+  int any = 0;
+  for (std::size_t l = 0; l < sizeof(VI) / 4; ++l) any |= mask[l];
+  return any != 0;
+}
+
 template <typename V>
 inline V load_lanes(const float* p) {
   V v;
@@ -258,6 +272,7 @@ struct Scratch {
   // near plane or beyond the far plane: not drawn. Counted per camera for the one-time warning.
   std::size_t lost_near = 0, lost_far = 0;
   std::size_t in_view = 0;  // all Gaussians in the view cone, cut or not (for the warning's threshold)
+  Lanes<kProjLanes>::i near_lanes{}, far_lanes{}, view_lanes{};  // the same, per projection lane, during a camera
 };
 
 }  // namespace
@@ -312,17 +327,11 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, S
     // In the view cone (which implies z >= 0) but cut by a clipping plane. Comparison masks are -1 where true.
     const vi in_view = (q > 0.0f) & (x <= k.lim_x * z) & (-x <= k.lim_x * z) & (y <= k.lim_y * z) & (-y <= k.lim_y * z);
     const vi cut_near = in_view & (z < k.near), cut_far = in_view & (z > k.far);
-    for (int l = 0; l < N; ++l) {
-      s.lost_near -= std::size_t(std::ptrdiff_t(cut_near[l]));
-      s.lost_far -= std::size_t(std::ptrdiff_t(cut_far[l]));
-      s.in_view -= std::size_t(std::ptrdiff_t(in_view[l]));
-    }
+    s.near_lanes -= cut_near;  // per-lane counts, summed once per camera
+    s.far_lanes -= cut_far;
+    s.view_lanes -= in_view;
   }
-  {
-    int any = 0;
-    for (int l = 0; l < N; ++l) any |= valid[l];
-    if (!any) return;
-  }
+  if (!any_set(valid)) return;
   const vf iz = 1.0f / (valid ? z : vf{} + 1.0f);
   const vf u = k.fx * x * iz + k.cx, v = k.fy * y * iz + k.cy;
   const vf xz = clampv(x * iz, -k.lim_x, k.lim_x), yz = clampv(y * iz, -k.lim_y, k.lim_y);
@@ -493,6 +502,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   // 1. Cull chunks against the frustum, project the Gaussians of the others 16 at a time.
   s.splats.clear();
   s.lost_near = s.lost_far = s.in_view = 0;
+  s.near_lanes = s.far_lanes = s.view_lanes = Lanes<kProjLanes>::i{};
   const std::size_t n = px.size();
   for (std::size_t c = 0; c < chunk_sphere.size(); ++c) {
     const Eigen::Vector4f& sp = chunk_sphere[c];
@@ -509,6 +519,11 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       continue;
     }
     for (std::size_t j0 = c * kChunk; j0 < j1; j0 += kProjLanes) project_block(j0, cam_consts, s);
+  }
+  for (int l = 0; l < kProjLanes; ++l) {
+    s.lost_near += std::size_t(s.near_lanes[l]);
+    s.lost_far += std::size_t(s.far_lanes[l]);
+    s.in_view += std::size_t(s.view_lanes[l]);
   }
 
   // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
