@@ -30,8 +30,9 @@ namespace gradnav {
 
 // What a render lost to its clipping planes: Gaussians in a camera's view cone (1.3x its field of view) whose depth
 // z_C was below near_plane or above far_plane, and all Gaussians in the view cone, summed over the cameras of one
-// render() call. A renderer prints one warning line to stderr, the first time a render loses any Gaussian to the
-// far plane or more than 1 % of those in view to the near plane (a drone beside a wall always loses a few).
+// render() call. One warning line goes to stderr the first time a render loses any Gaussian to the far plane or
+// more than 1 % of those in view to the near plane (a drone beside a wall always loses a few): once per renderer,
+// and once per process for the same splat and planes (a training's validations build fresh renderers).
 struct RenderReport {
   std::size_t lost_near = 0, lost_far = 0, in_view = 0;
 };

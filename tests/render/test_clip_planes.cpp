@@ -1,4 +1,4 @@
-// The renderer's near and far planes: what they cut is counted (RenderReport) and said once per renderer on
+// The renderer's near and far planes: what they cut is counted (RenderReport) and said once per splat and planes on
 // stderr, so a scene in the wrong units never renders black in silence; a scene's far plane follows its size.
 #include <catch2/catch.hpp>
 
@@ -75,6 +75,16 @@ TEST_CASE("Gaussians cut by the far or near plane are counted and warned about o
   renderer.render(cam, {looking_along_x()}, &img, o);
   CHECK(report.lost_far == 0);
   CHECK(*std::max_element(img.alpha.begin(), img.alpha.end()) > 0.5f);
+  // Another renderer of the same splat with the same planes (a training's next validation env) says nothing new;
+  // one of another splat does.
+  o.far_plane = 100.0f;
+  const std::string again = stderr_of(tmp, [&] { SplatRenderer(c).render(cam, {looking_along_x()}, &img, o); });
+  CHECK(report.lost_far == 1);
+  CHECK(again.empty());
+  GaussianCloud other = c;
+  other.add({160, 1, 0}, {5, 5, 5}, Eigen::Quaternionf::Identity(), 0.9f, {1, 1, 1});
+  const std::string fresh = stderr_of(tmp, [&] { SplatRenderer(other).render(cam, {looking_along_x()}, &img, o); });
+  CHECK(count_of(fresh, "warning: render:") == 1);
 }
 
 TEST_CASE("a few Gaussians nearer than the near plane are counted but not warned about", "[clip_planes]") {
