@@ -15,7 +15,7 @@
 // continues from its last checkpoint (learn/train_loop.h TrainOptions::continue_run), with the same table.
 //   --budget tiny   the CI smoke test: 2 epochs x 4 envs x horizon 8, 40-step episodes, 2 eval drones per seed.
 //   --budget small  (default) experiments/configs/default.yaml as `gradnav train` runs it (600 epochs of 32 envs x
-//                   horizon 32 with validation, ~20 min each on the idle 2-core machine): 14 trainings, ~5 h.
+//                   horizon 32 with validation, ~8-15 min each on the idle 2-core machine): 14 trainings, ~2-3 h.
 //   --budget paper  experiments/configs/paper.yaml: 128 envs, 600 epochs per training (GPU scale).
 #include <chrono>
 #include <cstdio>
@@ -58,7 +58,7 @@ const Variant kVariants[] = {
 const char* const kVariantKeys = "no_visual,depth,no_velocity,no_cenet,proposed";  // as --only lists them
 const ExperimentInfo kInfo = {
     "ablation", "The paper's ablation table: 5 variants x 2 scenes, training reward, eval reward, success k/30",
-    "tiny (CI smoke test, ~1 min) | small (default.yaml as `gradnav train` runs it, 14 trainings, ~5 h) | paper "
+    "tiny (CI smoke test, ~1 min) | small (default.yaml as `gradnav train` runs it, 14 trainings, ~2-3 h) | paper "
     "(paper.yaml, 600 epochs each)"};
 
 struct Cell {
