@@ -282,7 +282,6 @@ struct Scratch {
 
 struct SplatRenderer::Impl {
   mutable std::atomic<bool> warned{false};  // the near/far plane warning was printed (or is not to be)
-  std::uint64_t fingerprint = 0;            // of the Gaussians' means and opacities: which splat this is
   int sh_degree = 0;
   int K = 1;
   std::size_t count = 0;
@@ -462,23 +461,22 @@ SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_uniqu
       r = std::max(r, (Eigen::Vector3f(m.px[j], m.py[j], m.pz[j]) - centre).norm() + extent[j]);
     m.chunk_sphere.emplace_back(centre.x(), centre.y(), centre.z(), r);
   }
-  // FNV-1a over the means and opacities: renderers of the same splat share one clipping-plane warning.
-  std::uint64_t h = 1469598103934665603ull;
-  for (const std::vector<float>* v : {&m.px, &m.py, &m.pz, &m.opacity}) {
-    const auto* b = reinterpret_cast<const unsigned char*>(v->data());
-    for (std::size_t i = 0; i < v->size() * sizeof(float); ++i) h = (h ^ b[i]) * 1099511628211ull;
-  }
-  m.fingerprint = h;
 }
 
 namespace {
 
-// Whether this process has not yet warned about clipping for this splat and these planes (and now has).
-bool first_clip_warning(std::uint64_t fingerprint, float near_plane, float far_plane) {
+// Whether this process has not yet warned about clipping for this splat and these planes (and now has). The splat
+// is told by an FNV-1a hash of its means and opacities, computed here, on the rare path of a warning.
+bool first_clip_warning(const std::vector<const std::vector<float>*>& splat, float near_plane, float far_plane) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const std::vector<float>* v : splat) {
+    const auto* b = reinterpret_cast<const unsigned char*>(v->data());
+    for (std::size_t i = 0; i < v->size() * sizeof(float); ++i) h = (h ^ b[i]) * 1099511628211ull;
+  }
   static std::mutex mutex;
   static std::set<std::tuple<std::uint64_t, float, float>> said;
   const std::lock_guard<std::mutex> lock(mutex);
-  return said.emplace(fingerprint, near_plane, far_plane).second;
+  return said.emplace(h, near_plane, far_plane).second;
 }
 
 }  // namespace
@@ -746,7 +744,7 @@ void SplatRenderer::render(const PinholeCamera& camera, const std::vector<Eigen:
   // next to a wall always has, so those are said only when they are more than 1 % of what is in view.
   const bool significant = lost_far > 0 || lost_near * 100 > in_view;
   if (significant && !impl_->warned.exchange(true) &&
-      first_clip_warning(impl_->fingerprint, options.near_plane, options.far_plane))
+      first_clip_warning({&impl_->px, &impl_->py, &impl_->pz, &impl_->opacity}, options.near_plane, options.far_plane))
     std::fprintf(stderr,
                  "warning: render: %zu Gaussians in view were beyond the far plane (%g m) and %zu nearer than the "
                  "near plane (%g m) over %d camera%s; they are not drawn (scene YAML key far_plane sets the far "
