@@ -151,25 +151,15 @@ CaptureFrame analyze_capture(const GaussianCloud& cloud, const CaptureImportOpti
   if (o.align_yaw) {
     const Eigen::Matrix3d R_up = f.q_WF.toRotationMatrix();
     const std::size_t stride = std::max<std::size_t>(1, p.size() / 100000);
-    std::vector<Eigen::Vector2d> h;
-    for (std::size_t i = 0; i < p.size(); i += stride) h.push_back((R_up * p[i]).head<2>());
-    // The footprint at a turn: the 0.5 %-99.5 % extents inside the robust search box, as dense_box does.
+    std::vector<Eigen::Vector3d> h;
+    for (std::size_t i = 0; i < p.size(); i += stride) h.push_back(R_up * p[i]);
+    // The footprint at a turn: the horizontal size of the dense region (dense_box) of the turned points.
     const auto extents = [&](double yaw) {
-      const double c = std::cos(yaw), s = std::sin(yaw);
-      std::vector<Eigen::Vector2d> r(h.size());
-      for (std::size_t i = 0; i < h.size(); ++i) r[i] = {c * h[i].x() - s * h[i].y(), s * h[i].x() + c * h[i].y()};
-      Eigen::Vector2d lo, hi, e;
-      std::vector<double> v(r.size());
-      for (int a = 0; a < 2; ++a) {
-        for (std::size_t i = 0; i < r.size(); ++i) v[i] = r[i][a];
-        std::tie(lo[a], hi[a]) = search_range(v);
-      }
-      std::vector<double> in[2];
-      for (const auto& x : r)
-        if (x.x() >= lo.x() && x.x() <= hi.x() && x.y() >= lo.y() && x.y() <= hi.y())
-          for (int a = 0; a < 2; ++a) in[a].push_back(x[a]);
-      for (int a = 0; a < 2; ++a) e[a] = quantile(in[a], 0.995) - quantile(in[a], 0.005);
-      return e;
+      const Eigen::Matrix3d R_z = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      std::vector<Eigen::Vector3d> r(h.size());
+      for (std::size_t i = 0; i < h.size(); ++i) r[i] = R_z * h[i];
+      std::size_t unused = 0;
+      return Eigen::Vector2d(dense_box(r, &unused).sizes().head<2>());
     };
     const Eigen::Vector2d e0 = extents(0.0);
     double best_yaw = 0.0, best_area = e0.prod();
