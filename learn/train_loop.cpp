@@ -191,6 +191,12 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
   const auto validation_due = [&](int epoch) {
     return validating && epoch > 0 && (epoch % cfg.validation_interval == 0 || epoch == until);
   };
+  // Runs f and counts its wall time as validation time (the time the training spent on, or waiting for, validations).
+  const auto validation_time = [&](auto&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   // The validation envs of one validation: a fresh env per scene each time (a reused env would draw new starts
   // and dynamics on reset), so epoch E's result is `gradnav eval --seeds <validation.seed>` of that epoch's policy.
   // A scene mixture validates on each of its scenes, pooled.
@@ -227,13 +233,13 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
   };
   // Validates the trainer's policy as that of `epoch`, now (collective: every rank calls it).
   const auto validate = [&](int epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    // Rank 0 validates (the ranks hold the same policy) and tells the others whether to save best_val.pt.
-    bool improved = false;
-    if (root) improved = record_validation(epoch, run_validation(trainer.agent(), validation_envs()));
-    improved = dist::sum_across(group, {improved ? 1.0 : 0.0})[0] > 0.5;
-    if (improved) trainer.save(ckpt + "/best_val.pt");
-    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    validation_time([&] {
+      // Rank 0 validates (the ranks hold the same policy) and tells the others whether to save best_val.pt.
+      bool improved = false;
+      if (root) improved = record_validation(epoch, run_validation(trainer.agent(), validation_envs()));
+      improved = dist::sum_across(group, {improved ? 1.0 : 0.0})[0] > 0.5;
+      if (improved) trainer.save(ckpt + "/best_val.pt");
+    });
   };
 
   // In a single-process run a validation runs on a thread of its own beside the next epochs' training (at a lower
@@ -269,26 +275,25 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
   const auto finish_in_flight = [&](bool wait) {
     if (!in_flight) return;
     if (!wait && in_flight->result.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-    const auto t0 = std::chrono::steady_clock::now();
-    const EvalResult r = in_flight->result.get();
-    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EvalResult r;
+    validation_time([&] { r = in_flight->result.get(); });
     conclude(in_flight->epoch, in_flight->checkpoint, r);
     in_flight.reset();
   };
   const auto start_validation = [&](int epoch) {
     finish_in_flight(true);
-    const auto t0 = std::chrono::steady_clock::now();
-    InFlight& v = in_flight.emplace(
-        InFlight{epoch, ckpt + "/validating_epoch_" + std::to_string(epoch) + ".pt", validation_envs(), {}});
-    trainer.save(v.checkpoint);
-    load_snapshot(v.checkpoint);
-    const int threads = cfg.num_threads;
-    v.result = std::async(std::launch::async, [&agent = *snapshot, &envs = v.envs, &run_validation, threads] {
-      if (::nice(10) == -1) {}  // this thread and the render threads it starts; failure leaves it as it was
-      torch::set_num_threads(threads);
-      return run_validation(agent, envs);
+    validation_time([&] {
+      InFlight& v = in_flight.emplace(
+          InFlight{epoch, ckpt + "/validating_epoch_" + std::to_string(epoch) + ".pt", validation_envs(), {}});
+      trainer.save(v.checkpoint);
+      load_snapshot(v.checkpoint);
+      const int threads = cfg.num_threads;
+      v.result = std::async(std::launch::async, [&agent = *snapshot, &envs = v.envs, &run_validation, threads] {
+        if (::nice(10) == -1) {}  // this thread and the render threads it starts; failure leaves it as it was
+        torch::set_num_threads(threads);
+        return run_validation(agent, envs);
+      });
     });
-    sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   // Killed while a validation ran beside the training: that one first (the rows after the resume epoch are gone).
   if (background && fs::is_directory(ckpt)) {
@@ -301,10 +306,10 @@ TrainSummary train_epochs(Trainer& trainer, int until, const std::string& out, c
     std::sort(left.begin(), left.end());
     for (const auto& [e, file] : left) {
       if (e > val_best.last_epoch && e <= first) {
-        const auto t0 = std::chrono::steady_clock::now();
-        load_snapshot(file);
-        conclude(e, file, run_validation(*snapshot, validation_envs()));
-        sum.validation_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        validation_time([&] {
+          load_snapshot(file);
+          conclude(e, file, run_validation(*snapshot, validation_envs()));
+        });
       } else {
         fs::remove(file);
       }
