@@ -1,6 +1,7 @@
 #include "learn/shac.h"
 
 #include <cmath>
+#include <future>
 
 #include "core/error.h"
 
@@ -92,7 +93,6 @@ EpochStats ShacTrainer::train_epoch() {
 
   EpochStats st;
   end_rollout(ep, &st);
-  actor_update(loss, ep, &st);  // paper eq. 2, through the simulator
 
   // ---- critic: TD(lambda) targets (reference §11.2)
   const torch::Tensor rew = torch::stack(rew_buf), nv = torch::stack(nv_buf);
@@ -111,6 +111,43 @@ EpochStats ShacTrainer::train_epoch() {
     }
   }
   const torch::Tensor X = torch::cat(xc_buf, 0), Y = torch::cat(tgt, 0);
+  double targets_s = 0.0;
+  lap(ep, &targets_s);
+
+  // The critic's minibatches and the actor's backward through the simulator read nothing the other writes (the
+  // actor's graph holds the target critic, which moves only after both), so in a single process they run side by
+  // side on the two one-thread stages' cores. The results are the same numbers as one after the other. With
+  // several ranks both stages' gradient collectives must keep their order, so they stay sequential.
+  double closs = 0.0;
+  if (group().world_size() == 1) {
+    const int threads = cfg_.num_threads;
+    std::future<double> critic = std::async(std::launch::async, [this, &X, &Y, threads] {
+      torch::set_num_threads(threads);  // OpenMP's thread count is per thread
+      return update_critic(X, Y);
+    });
+    actor_update(loss, ep, &st);  // paper eq. 2, through the simulator
+    closs = critic.get();
+  } else {
+    actor_update(loss, ep, &st);
+    closs = update_critic(X, Y);
+  }
+  st.critic_loss = mean_across(closs);
+  {
+    torch::NoGradGuard ng;
+    auto tp = target_critic_->named_parameters(true);
+    for (const auto& p : critic_->named_parameters(true))
+      tp[p.key()].mul_(cfg_.target_alpha).add_(p.value(), 1.0 - cfg_.target_alpha);
+  }
+  lap(ep, &st.stages.critic);  // what the critic took beyond the actor's backward
+  st.stages.critic += targets_s;
+
+  cenet_update(vae, ep, &st);
+
+  finish_epoch(&st, ep, reward_sum, faults);
+  return st;
+}
+
+double ShacTrainer::update_critic(const torch::Tensor& X, const torch::Tensor& Y) {
   const int64_t rows = X.size(0);
   const int64_t bs = std::max<int64_t>(1, rows / cfg_.critic_batches);
   const std::vector<torch::Tensor> cparams = critic_->parameters();
@@ -134,19 +171,7 @@ EpochStats ShacTrainer::train_epoch() {
       }
     }
   }
-  st.critic_loss = mean_across(ccount ? closs / ccount : 0.0);
-  {
-    torch::NoGradGuard ng;
-    auto tp = target_critic_->named_parameters(true);
-    for (const auto& p : critic_->named_parameters(true))
-      tp[p.key()].mul_(cfg_.target_alpha).add_(p.value(), 1.0 - cfg_.target_alpha);
-  }
-  lap(ep, &st.stages.critic);
-
-  cenet_update(vae, ep, &st);
-
-  finish_epoch(&st, ep, reward_sum, faults);
-  return st;
+  return ccount ? closs / ccount : 0.0;
 }
 
 }  // namespace gradnav::learn

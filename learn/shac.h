@@ -32,6 +32,9 @@ class ShacTrainer : public TrainerBase {
   const char* algorithm() const override { return "shac"; }
 
  private:
+  // The critic's `iterations` passes over its minibatches of (X, Y); the mean loss of the last pass (this rank's).
+  double update_critic(const torch::Tensor& X, const torch::Tensor& Y);
+
   int64_t critic_in_;
   Critic critic_{nullptr}, target_critic_{nullptr};
   RunningMeanStd rms_critic_{nullptr};

@@ -50,7 +50,8 @@ struct StageSeconds {
   double encoder = 0;         // visual encoder forward on each step's images
   double policy = 0;          // the rest of the rollout: actor and CENet forward, target values, bookkeeping
   double actor_backward = 0;  // backward through the T simulator steps, clipping, optimizer step
-  double critic = 0;          // TD(lambda) targets and the critic minibatch updates
+  double critic = 0;          // TD(lambda) targets and the critic minibatch updates (in a single process what they
+                              // took beyond the actor backward they run beside)
   double cenet = 0;           // the CENet update
   double sum() const {
     return render + dynamics + collision + env_other + encoder + policy + actor_backward + critic + cenet;
