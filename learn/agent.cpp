@@ -1,6 +1,7 @@
 #include "learn/agent.h"
 
 #include <limits>
+#include <thread>
 
 #include "learn/checkpoint_io.h"
 #include "core/error.h"
@@ -20,6 +21,7 @@ Agent::Agent(const TrainConfig& cfg, int64_t obs_dim, const std::function<void()
   check_policy_inputs(inputs_, obs_dim_);
   visual = VisualEncoder(cfg.task == "hover" ? std::string("none") : cfg.backbone, embedding_);
   if (!cfg.backbone_weights.empty()) visual->load_backbone(cfg.backbone_weights);
+  visual->threads = cfg.env.num_threads > 0 ? cfg.env.num_threads : int(std::max(1u, std::thread::hardware_concurrency()));
   actor = Actor(input_dim(), cfg.actor_units, 4, cfg.log_std_init);
   if (before_cenet) before_cenet();
   cenet = CENet(history_, step_dim(), obs_dim_, latent_, cfg.cenet_encoder_units, cfg.cenet_decoder_units);

@@ -1,7 +1,8 @@
 #include "learn/networks.h"
 
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -176,10 +177,33 @@ torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& rgb_nhwc) {
 
 torch::Tensor VisualEncoderImpl::pooled(const torch::Tensor& rgb_nhwc) {
   if (!features) throw Error("visual encoder: backbone 'none' has no features");
-  const torch::Tensor x = rgb_nhwc.to(torch::kFloat).permute({0, 3, 1, 2}).contiguous();
-  const torch::Tensor y = features->forward(x);
-  // -> [N, 512]: a 2 x 2 grid of 128 channels (keeps where things are in the view) or the global average.
-  return grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
+  auto chunk = [&](int64_t first, int64_t count) {
+    const torch::Tensor x = rgb_nhwc.narrow(0, first, count).to(torch::kFloat).permute({0, 3, 1, 2}).contiguous();
+    const torch::Tensor y = features->forward(x);
+    // -> [n, 512]: a 2 x 2 grid of 128 channels (keeps where things are in the view) or the global average.
+    return grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
+  };
+  const int64_t n = rgb_nhwc.size(0), chunks = (n + kChunk - 1) / kChunk;
+  if (chunks <= 1) return chunk(0, n);
+  std::vector<torch::Tensor> out(static_cast<size_t>(chunks));
+  // Only the frozen (no-grad) case runs side by side, which is every step of a training: grad mode is per thread.
+  // The chunks go to the OpenMP team the renderer uses, whose threads are idle (and spinning) while the policy
+  // encodes; LibTorch runs inline inside the parallel region, so each chunk's arithmetic is the one-thread one.
+  const bool grad = torch::GradMode::is_enabled();
+  const int workers = grad ? 1 : int(std::max<int64_t>(1, std::min<int64_t>(threads, chunks)));
+  std::exception_ptr failure;
+#pragma omp parallel for num_threads(workers) schedule(static, 1)
+  for (int64_t c = 0; c < chunks; ++c) {
+    try {
+      const torch::AutoGradMode mode(grad);
+      out[size_t(c)] = chunk(c * kChunk, std::min(kChunk, n - c * kChunk));
+    } catch (...) {
+#pragma omp critical(gradnav_encoder_failure)
+      failure = std::current_exception();
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
+  return torch::cat(out, 0);
 }
 
 torch::Tensor VisualEncoderImpl::project(const torch::Tensor& f) { return fc->forward(f); }

@@ -1,6 +1,5 @@
 // learn/: networks, CENet, visual backbones, normalizer, SHAC on the state-only hover task, checkpoints, resume.
 #include <algorithm>
-#include <catch2/catch.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -13,6 +12,7 @@
 #include "learn/networks.h"
 #include "learn/shac.h"
 #include "learn/train_config.h"
+#include "tests/sim/torch_catch.h"
 #include "tests/learn/curve_stats.h"
 #include "tests/learn/trainer_test_util.h"
 #include "tests/temp_dir.h"
@@ -153,6 +153,39 @@ TEST_CASE("visual encoder: frozen backbone -> 512 -> e in R^24, no gradient", "[
   // Different images give different embeddings (the features are not constant).
   CHECK((e[0] - e[1]).abs().sum().item<float>() > 0.0f);
   CHECK_THROWS_AS(VisualEncoder("resnet", 24), Error);
+}
+
+TEST_CASE("visual encoder: a batch's features are the same for any thread count", "[learn]") {
+  // The backbone takes the batch in chunks of kChunk images that may run side by side; the features must not
+  // depend on the thread count, and a chunk's on the other images.
+  torch::manual_seed(4);
+  VisualEncoder enc("small_cnn", 24);
+  const int64_t n = 2 * VisualEncoderImpl::kChunk + 5;
+  const torch::Tensor rgb = torch::rand({n, 36, 64, 3});
+  torch::NoGradGuard ng;
+  enc->threads = 1;
+  const torch::Tensor one = enc->pooled(rgb);
+  enc->threads = 3;
+  const torch::Tensor three = enc->pooled(rgb);
+  CHECK(torch::equal(one, three));
+  CHECK(torch::equal(enc->forward(rgb), enc->fc->forward(one)));
+  // Each chunk's features are those of the chunk encoded on its own (a lone image may take other kernels, so
+  // the chunk size is fixed, not the thread count's).
+  const int64_t k = VisualEncoderImpl::kChunk;
+  CHECK(torch::equal(three.narrow(0, k, k), enc->pooled(rgb.narrow(0, k, k))));
+  CHECK(torch::equal(three.narrow(0, 2 * k, 5), enc->pooled(rgb.narrow(0, 2 * k, 5))));
+}
+
+TEST_CASE("visual encoder: with autograd the chunks run in turn and the graph reaches the backbone", "[learn]") {
+  torch::manual_seed(5);
+  VisualEncoder enc("small_cnn", 24);
+  enc->threads = 2;
+  const torch::Tensor rgb = torch::rand({VisualEncoderImpl::kChunk + 3, 36, 64, 3});
+  for (auto& p : enc->features->parameters()) p.set_requires_grad(true);
+  const torch::Tensor f = enc->pooled(rgb);
+  CHECK(f.requires_grad());
+  f.sum().backward();
+  for (auto& p : enc->features->parameters()) CHECK(p.grad().defined());
 }
 
 TEST_CASE("visual encoder: SqueezeNet 1.1 weights load from a TorchScript file with torchvision's names", "[learn]") {
