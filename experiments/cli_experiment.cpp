@@ -326,8 +326,7 @@ void register_algorithms(CLI::App& parent) {
         const std::string ckpt = !ts.best_val_checkpoint.empty() ? ts.best_val_checkpoint : ts.final_checkpoint;
         EvalOptions eo;
         LoadedPolicy lp = load_policy(ckpt, "", eo);
-        const EvalResult r = lp.evaluate(eo);
-        write_eval_report(al.dir + "/eval", r, lp.nav(), ckpt, ts.metrics_csv, !tiny);
+        const EvalResult r = evaluate_or_reuse(lp, eo, al.dir + "/eval", ckpt, ts.metrics_csv, !tiny);
         al.eval_success = r.k, al.eval_n = r.n, al.eval_return = r.reward_mean, al.per_seed = per_seed_line(r);
       }
       std::printf("  %s: final mean return %.1f, evaluation %d/%d (seeds %s), return %.1f\n", al.label.c_str(),

@@ -156,8 +156,7 @@ void register_ablation(CLI::App& parent) {
       const double t_eval = steady_seconds();
       EvalOptions eo;
       LoadedPolicy lp = load_policy(c.checkpoint, "", eo);
-      const EvalResult r = lp.evaluate(eo);
-      write_eval_report(run.dir + "/eval", r, lp.nav(), c.checkpoint, ts.metrics_csv, true);
+      const EvalResult r = evaluate_or_reuse(lp, eo, run.dir + "/eval", c.checkpoint, ts.metrics_csv, true);
       c.eval_mean = r.reward_mean;
       c.eval_sd = r.reward_std;
       c.k = r.k;

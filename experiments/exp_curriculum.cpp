@@ -201,8 +201,7 @@ void register_curriculum(CLI::App& parent) {
         EvalOptions eo;
         eo.scene = es.name;
         LoadedPolicy lp = load_policy(row.checkpoint, "", eo);
-        EvalResult r = lp.evaluate(eo);
-        write_eval_report(run + "/eval/" + es.name, r, lp.nav(), row.checkpoint, ts.metrics_csv, true);
+        EvalResult r = evaluate_or_reuse(lp, eo, run + "/eval/" + es.name, row.checkpoint, ts.metrics_csv, true);
         views.push_back(
             top_view_image(lp.nav(), r.traces, std::string(m.label) + " on " + es.name + ": " + eval_summary_line(r)));
         std::printf("  %s on %s: %s (seeds %s)\n", m.label, es.name, eval_summary_line(r).c_str(),

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -19,6 +20,7 @@
 
 #include "core/conventions.h"
 #include "core/error.h"
+#include "core/file_io.h"
 #include "experiments/cli_learn_util.h"
 #include "render/image_io.h"
 
@@ -35,6 +37,7 @@ void write_eval_report(const std::string& out, const EvalResult& res, const sim:
   for (const SeedResult& p : res.per_seed) seed_of.insert(seed_of.end(), std::size_t(p.n), p.seed);
   seed_of.resize(res.traces.size(), res.per_seed.empty() ? 0 : res.per_seed.back().seed);
   std::ostringstream table;
+  table << std::setprecision(10);  // enough to read the values back (evaluate_or_reuse)
   table << "seed,env,success,reason,length,return,waypoints_reached,num_waypoints,min_clearance";
   for (std::size_t w = 0; w < nw; ++w) table << ",closest_wp" << w + 1;
   table << "\n";
@@ -94,6 +97,123 @@ void write_eval_report(const std::string& out, const EvalResult& res, const sim:
     frame_strip(out + "/first_person.png", res.frames);
     reward_curve(metrics_csv, out + "/reward_curve.png");
   }
+}
+
+namespace {
+
+// FNV-1a (64 bit) of a file's bytes: which checkpoint an evaluation record belongs to.
+std::string file_fingerprint(const std::string& path) {
+  const std::string bytes = read_text(path);
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+  char b[32];
+  std::snprintf(b, sizeof b, "%016llx-%zu", (unsigned long long)h, bytes.size());
+  return b;
+}
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) out.push_back(cell);
+  return out;
+}
+
+// The key of an evaluation: what must match for a record to stand for a new one.
+std::string evaluation_key(const std::string& checkpoint, LoadedPolicy& lp, const EvalOptions& options) {
+  const std::vector<std::uint64_t> seeds = learn::eval_seeds(lp.cfg, options);
+  std::string key = "checkpoint " + file_fingerprint(checkpoint) + "; scene " + lp.env->nav()->scene().name +
+                    "; drones " + std::to_string(eval_env_config(lp.cfg, options, seeds.at(0)).num_envs) + "; seeds";
+  for (std::uint64_t s : seeds) key += " " + std::to_string(s);
+  return key;
+}
+
+// The report in `dir` read back when its record has `key`; false (and a line saying why, for a record that is
+// there but does not match or does not parse) otherwise.
+bool read_evaluation(const std::string& dir, const std::string& key, EvalResult* out) {
+  const std::string record_path = dir + "/evaluated.txt";
+  if (!fs::exists(record_path)) return false;
+  try {
+    std::map<std::string, std::string> rec;
+    std::istringstream in(read_text(record_path));
+    for (std::string line; std::getline(in, line);) {
+      const std::size_t c = line.find(": ");
+      if (c != std::string::npos) rec[line.substr(0, c)] = line.substr(c + 2);
+    }
+    if (rec["key"] != key) {
+      std::printf("  %s: an evaluation of another checkpoint or protocol; evaluating again\n", record_path.c_str());
+      return false;
+    }
+    EvalResult r;
+    r.scene = rec.at("scene");
+    r.k = std::stoi(rec.at("k"));
+    r.n = std::stoi(rec.at("n"));
+    r.reward_mean = std::stod(rec.at("reward_mean"));
+    r.reward_std = std::stod(rec.at("reward_std"));
+    std::istringstream ps(rec.at("per_seed"));
+    for (SeedResult sr; ps >> sr.seed >> sr.k >> sr.n;) r.per_seed.push_back(sr);
+    std::istringstream table(read_text(dir + "/eval.csv"));
+    std::string line;
+    std::getline(table, line);  // header
+    std::map<std::pair<std::uint64_t, int>, std::size_t> index;  // (seed, env) -> trace
+    while (std::getline(table, line)) {
+      const std::vector<std::string> f = split_csv_line(line);
+      if (f.size() < 9) throw Error("eval.csv: a row of " + std::to_string(f.size()) + " cells");
+      DroneTrace t;
+      t.done = true;
+      t.summary.env = std::stoi(f[1]);
+      t.summary.success = f[2] == "1";
+      t.summary.reason = sim::Termination::kNone;
+      for (int v = 0; v <= int(sim::Termination::kNonFinite); ++v)
+        if (f[3] == sim::termination_name(sim::Termination(v))) t.summary.reason = sim::Termination(v);
+      t.summary.length = std::stoi(f[4]);
+      t.summary.episode_return = std::stod(f[5]);
+      t.summary.waypoints_reached = std::stoi(f[6]);
+      t.summary.num_waypoints = std::stoi(f[7]);
+      t.summary.min_clearance = std::stod(f[8]);
+      for (std::size_t w = 9; w < f.size(); ++w) t.closest_approach.push_back(std::stod(f[w]));
+      index[{std::stoull(f[0]), t.summary.env}] = r.traces.size();
+      r.traces.push_back(std::move(t));
+    }
+    std::istringstream traj(read_text(dir + "/trajectories.csv"));
+    std::getline(traj, line);
+    while (std::getline(traj, line)) {
+      const std::vector<std::string> f = split_csv_line(line);
+      if (f.size() != 7) throw Error("trajectories.csv: a row of " + std::to_string(f.size()) + " cells");
+      DroneTrace& t = r.traces.at(index.at({std::stoull(f[0]), std::stoi(f[1])}));
+      t.p_W.emplace_back(std::stof(f[3]), std::stof(f[4]), std::stof(f[5]));
+      t.speed.push_back(std::stof(f[6]));
+    }
+    if (int(r.traces.size()) != r.n) throw Error("eval.csv has " + std::to_string(r.traces.size()) + " drones, the record " + std::to_string(r.n));
+    *out = std::move(r);
+    return true;
+  } catch (const std::exception& e) {
+    std::printf("  %s: cannot be read back (%s); evaluating again\n", record_path.c_str(), e.what());
+    return false;
+  }
+}
+
+}  // namespace
+
+EvalResult evaluate_or_reuse(LoadedPolicy& lp, const EvalOptions& options, const std::string& dir,
+                             const std::string& checkpoint, const std::string& metrics_csv, bool figures,
+                             bool* reused) {
+  const std::string key = evaluation_key(checkpoint, lp, options);
+  EvalResult r;
+  const bool again = read_evaluation(dir, key, &r);
+  if (reused) *reused = again;
+  if (again) return r;
+  fs::remove(dir + "/evaluated.txt");
+  r = lp.evaluate(options);
+  write_eval_report(dir, r, lp.nav(), checkpoint, metrics_csv, figures);
+  std::ostringstream rec;
+  rec << std::setprecision(17) << "# gradnav's record of the evaluation in this folder (evaluate_or_reuse)\n"
+      << "key: " << key << "\nscene: " << r.scene << "\nk: " << r.k << "\nn: " << r.n
+      << "\nreward_mean: " << r.reward_mean << "\nreward_std: " << r.reward_std << "\nper_seed:";
+  for (const SeedResult& p : r.per_seed) rec << " " << p.seed << " " << p.k << " " << p.n;
+  rec << "\n";
+  write_text_atomic(dir + "/evaluated.txt", rec.str());
+  return r;
 }
 
 // ------------------------------------------------------------------------------------------------ figures

@@ -131,12 +131,24 @@ TEST_CASE("experiment ablation --budget tiny: 2 variants x 1 scene, table, figur
   const std::string traj = read(out / "runs" / "gate_mid" / "proposed" / "eval" / "trajectories.csv");
   CHECK(traj.rfind("seed,env,step,x,y,z,speed\n1000,0,0,", 0) == 0);  // the first evaluation seed first
   CHECK(fs::exists(out / "runs" / "gate_mid" / "proposed_seed2" / "summary.yaml"));  // a second training seed
-  // The same command again: every training is finished, none runs again, and the table is the same (but for the
-  // evaluation's wall-clock column).
+  // The same command again: every training is finished, none runs again, no evaluation is flown again (each is
+  // read back from its report), and the table is the same (but for the evaluation's wall-clock column).
   const std::string first = without_column(read(out / "table.csv"), "eval_seconds");
+  const fs::path eval = out / "runs" / "gate_mid" / "proposed" / "eval";
   const fs::file_time_type trained = fs::last_write_time(out / "runs" / "gate_mid" / "proposed" / "metrics.csv");
+  const fs::file_time_type evaluated = fs::last_write_time(eval / "eval.csv");
   rerun_experiment(out, "ablation", "--scenes gate_mid --only no_velocity,proposed");
   CHECK(fs::last_write_time(out / "runs" / "gate_mid" / "proposed" / "metrics.csv") == trained);
+  CHECK(fs::last_write_time(eval / "eval.csv") == evaluated);
+  CHECK(without_column(read(out / "table.csv"), "eval_seconds") == first);
+  // A record that does not match (another checkpoint, protocol or a damaged file) is evaluated again, to the
+  // same table.
+  {
+    std::ofstream(eval / "evaluated.txt") << "key: another checkpoint\n";
+  }
+  rerun_experiment(out, "ablation", "--scenes gate_mid --only no_velocity,proposed");
+  CHECK(read(out.string() + ".log").find("evaluating again") != std::string::npos);
+  CHECK(read(eval / "evaluated.txt").find("key: checkpoint ") != std::string::npos);
   CHECK(without_column(read(out / "table.csv"), "eval_seconds") == first);
   done(out);
 }
