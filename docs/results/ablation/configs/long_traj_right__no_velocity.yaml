@@ -1,10 +1,9 @@
 # gradnav experiment ablation, no_velocity: experiments/configs/default.yaml with
-#   {max_epochs: 50}
 #   {observation: {velocity: false}}
 #   {env: {scene: 'long_traj_right'}}
 seed: 1
 num_threads: 1
-max_epochs: 50
+max_epochs: 600
 horizon: 32
 gamma: 0.99
 lambda: 0.95
@@ -25,7 +24,8 @@ cenet:
   iterations: 1
 visual: {backbone: small_cnn, weights: "", embedding: 24}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
-eval: {num_envs: 10, seed: 1000}
+eval: {num_envs: 10, seeds: [1000, 2000, 3000]}
+validation: {interval: 25, num_envs: 10, seed: 77}
 task: nav
 env:
   scene: long_traj_right
@@ -33,4 +33,6 @@ env:
   episode_length: 600
   seed: 1
   num_threads: 2
+  reference: {position_gain: 2.0}
+  rewards: {waypoint: 6.0, waypoint_advance: reached, target_height: reference}
 observation: {velocity: false}
