@@ -267,7 +267,7 @@ struct SpanRecord {
 // Per-thread scratch, reused across cameras, so a steady stream of renders allocates nothing.
 struct Scratch {
   std::vector<Splat2D> splats, sorted;
-  std::vector<std::uint32_t> keys, order, tmp_keys, tmp_order;
+  std::vector<std::uint64_t> items, tmp_items;  // depth sort: (depth bits << 32) | splat index
   std::vector<SpanRecord> records;                // per block row, depth order
   std::vector<std::uint32_t> row_offset, row_fill;  // [blocks_y + 1], [blocks_y]
   std::vector<BlockState> state;  // one block row
@@ -550,36 +550,31 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
   // ties keep the Morton order, so the result does not depend on anything but the inputs.
   const std::size_t m = s.splats.size();
-  s.keys.resize(m);
-  s.order.resize(m);
-  s.tmp_keys.resize(m);
-  s.tmp_order.resize(m);
+  // Key and index travel in one 64-bit word, so each pass scatters one array.
+  s.items.resize(m);
+  s.tmp_items.resize(m);
   for (std::size_t i = 0; i < m; ++i) {
-    std::memcpy(&s.keys[i], &s.splats[i].depth, 4);
-    s.order[i] = std::uint32_t(i);
+    std::uint32_t key;
+    std::memcpy(&key, &s.splats[i].depth, 4);
+    s.items[i] = std::uint64_t(key) << 32 | std::uint32_t(i);
   }
   // The three digits' histograms in one pass; a digit that all keys share is skipped (order kept).
   static_assert(3 * 11 >= 32, "three 11-bit digits cover the key");
   std::array<std::array<std::uint32_t, 2049>, 3> count{};
   for (std::size_t i = 0; i < m; ++i)
-    for (int d = 0; d < 3; ++d) ++count[d][((s.keys[i] >> (11 * d)) & 2047u) + 1];
+    for (int d = 0; d < 3; ++d) ++count[d][((s.items[i] >> (32 + 11 * d)) & 2047u) + 1];
   for (int d = 0; d < 3; ++d) {
-    const int shift = 11 * d;
-    if (m == 0 || count[d][((s.keys[0] >> shift) & 2047u) + 1] == m) continue;
+    const int shift = 32 + 11 * d;
+    if (m == 0 || count[d][((s.items[0] >> shift) & 2047u) + 1] == m) continue;
     std::uint32_t* c = count[d].data();
     for (int b = 0; b < 2048; ++b) c[b + 1] += c[b];
-    for (std::size_t i = 0; i < m; ++i) {
-      const std::uint32_t dst = c[(s.keys[i] >> shift) & 2047u]++;
-      s.tmp_keys[dst] = s.keys[i];
-      s.tmp_order[dst] = s.order[i];
-    }
-    s.keys.swap(s.tmp_keys);
-    s.order.swap(s.tmp_order);
+    for (std::size_t i = 0; i < m; ++i) s.tmp_items[c[(s.items[i] >> shift) & 2047u]++] = s.items[i];
+    s.items.swap(s.tmp_items);
   }
 
   // The splats themselves in depth order, so everything after walks them front to back in memory order.
   s.sorted.resize(m);
-  for (std::size_t k = 0; k < m; ++k) s.sorted[k] = s.splats[s.order[k]];
+  for (std::size_t k = 0; k < m; ++k) s.sorted[k] = s.splats[std::uint32_t(s.items[k])];
 
   // 3. Binning. Each splat gets one record per block row that its exact 1/255 support reaches (not its
   // bounding rectangle): the range of block columns its rows' spans cover. Records are written in depth order
