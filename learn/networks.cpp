@@ -184,18 +184,18 @@ torch::Tensor VisualEncoderImpl::pooled(const torch::Tensor& rgb_nhwc) {
     return grid ? at::adaptive_avg_pool2d(y, {2, 2}).flatten(1) : y.mean({2, 3});
   };
   const int64_t n = rgb_nhwc.size(0), chunks = (n + kChunk - 1) / kChunk;
-  if (chunks <= 1) return chunk(0, n);
+  // With autograd (encoder pretraining) the batch goes through as one: grad mode is per thread, and the graph of
+  // one batch is what that training has always used.
+  if (chunks <= 1 || torch::GradMode::is_enabled()) return chunk(0, n);
   std::vector<torch::Tensor> out(static_cast<size_t>(chunks));
-  // Only the frozen (no-grad) case runs side by side, which is every step of a training: grad mode is per thread.
   // The chunks go to the OpenMP team the renderer uses, whose threads are idle (and spinning) while the policy
   // encodes; LibTorch runs inline inside the parallel region, so each chunk's arithmetic is the one-thread one.
-  const bool grad = torch::GradMode::is_enabled();
-  const int workers = grad ? 1 : int(std::max<int64_t>(1, std::min<int64_t>(threads, chunks)));
+  const int workers = int(std::max<int64_t>(1, std::min<int64_t>(threads, chunks)));
   std::exception_ptr failure;
 #pragma omp parallel for num_threads(workers) schedule(static, 1)
   for (int64_t c = 0; c < chunks; ++c) {
     try {
-      const torch::AutoGradMode mode(grad);
+      const torch::NoGradGuard no_grad;  // per thread
       out[size_t(c)] = chunk(c * kChunk, std::min(kChunk, n - c * kChunk));
     } catch (...) {
 #pragma omp critical(gradnav_encoder_failure)

@@ -88,9 +88,9 @@ struct VisualEncoderImpl : torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& rgb_nhwc);  // [N, H, W, 3] -> [N, embedding_dim], no grad
   // The backbone's pooled features [N, 512] (what `fc` projects), with autograd where the parameters require
   // it (encoder pretraining, learn/encoder_pretrain.h); forward() is fc(pooled()) without gradient.
-  // The batch goes through the backbone in chunks of kChunk images (a chunk's features do not depend on the
-  // rest of the batch), so without autograd up to `threads` chunks run side by side on threads of their own
-  // and the result is the same for any thread count.
+  // Without autograd the batch goes through the backbone in chunks of kChunk images (a chunk's features do not
+  // depend on the rest of the batch), up to `threads` of them side by side, so the result is the same for any
+  // thread count; with autograd as one batch.
   torch::Tensor pooled(const torch::Tensor& rgb_nhwc);
   static constexpr int64_t kChunk = 16;
   int threads = 1;  // see pooled(); the Agent sets the env's render thread count (idle while it encodes)

@@ -176,7 +176,7 @@ TEST_CASE("visual encoder: a batch's features are the same for any thread count"
   CHECK(torch::equal(three.narrow(0, 2 * k, 5), enc->pooled(rgb.narrow(0, 2 * k, 5))));
 }
 
-TEST_CASE("visual encoder: with autograd the chunks run in turn and the graph reaches the backbone", "[learn]") {
+TEST_CASE("visual encoder: with autograd the graph reaches the backbone", "[learn]") {
   torch::manual_seed(5);
   VisualEncoder enc("small_cnn", 24);
   enc->threads = 2;
