@@ -1,10 +1,10 @@
-# GRaD-Nav, CPU-sized default (2 cores, ~30 min): the paper's algorithm and networks (SHAC, horizon 32, actor and
-# critic 512-256-128, CENet beta-VAE, z in R^16, e in R^24) with fewer envs and epochs and the small CNN backbone
-# (frozen random, as the authors' visual pathway). paper.yaml has the paper's full table. learn/train_config.h
-# documents every key.
-seed: 1
-num_threads: 1               # LibTorch intra-op threads; 2 was 10x slower on the shared 2-core machine (small ops)
-max_epochs: 200
+# gradnav experiment algorithms, shac_seed2: experiments/configs/default.yaml with
+#   {max_epochs: 600}
+#   {env: {scene: 'long_traj_mid'}}
+#   {seed: 2, env: {seed: 2}}
+seed: 2
+num_threads: 1
+max_epochs: 600
 horizon: 32
 gamma: 0.99
 lambda: 0.95
@@ -25,13 +25,14 @@ cenet:
   iterations: 1
 visual: {backbone: small_cnn, weights: "", embedding: 24}
 optim: {betas: [0.7, 0.95], weight_decay: 5.0e-3, grad_norm: 1.0, lr_schedule: cosine, lr_min: 1.0e-5}
-eval: {num_envs: 10, seed: 1000}
+eval: {num_envs: 10, seeds: [1000, 2000, 3000]}
+validation: {interval: 25, num_envs: 10, seed: 77}
 task: nav
 env:
   scene: long_traj_mid
   num_envs: 32
   episode_length: 600
-  seed: 1
+  seed: 2
   num_threads: 2
-
-# experiment: max_epochs: 59
+  reference: {position_gain: 2.0}
+  rewards: {waypoint: 6.0, waypoint_advance: reached, target_height: reference}
