@@ -129,7 +129,8 @@ std::string fmt_steps(double v) {
 // A line plot of mean return against x (env steps or seconds), one line per algorithm, with a legend.
 void plot(const std::string& path, const std::string& title, const std::string& xlabel, const std::vector<Algo>& algos,
           bool by_time, const std::vector<double>& levels) {
-  const int W = 900, H = 500, L = 80, R = 30, T = 40, B = 60;
+  constexpr int kLegendW = 270;  // the legend's column at the right
+  const int W = 900 + kLegendW, H = 500, L = 80, R = 30 + kLegendW, T = 40, B = 60;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   double x1 = 0, y0 = 1e300, y1 = -1e300;
   for (const Algo& a : algos)
@@ -168,13 +169,13 @@ void plot(const std::string& path, const std::string& title, const std::string& 
       prev = p;
     }
   }
-  // Legend in a box at the lower right (curves rise towards the upper right).
-  const int lw = 260, lh = 22 * int(algos.size()) + 8, lx = W - R - lw - 8, ly = H - B - lh - 8;
-  cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + lw, ly + lh), cv::Scalar(255, 255, 255), cv::FILLED);
-  cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + lw, ly + lh), cv::Scalar(120, 120, 120));
+  // The legend beside the plot, where it covers no curve.
+  const int lh = 22 * int(algos.size()) + 8, lx = W - kLegendW - 10, ly = T;
+  cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + kLegendW - 10, ly + lh), cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(img, cv::Point(lx, ly), cv::Point(lx + kLegendW - 10, ly + lh), cv::Scalar(120, 120, 120));
   int legend_y = ly + 20;
   for (const Algo& a : algos) {
-    cv::line(img, {lx + 8, legend_y - 4}, {lx + 38, legend_y - 4}, a.color, 3, cv::LINE_AA);
+    cv::line(img, {lx + 8, legend_y - 4}, {lx + 38, legend_y - 4}, a.color, a.seed == first_seed ? 3 : 1, cv::LINE_AA);
     put(a.label, {lx + 46, legend_y}, cv::Scalar(0, 0, 0), 0.5);
     legend_y += 22;
   }
