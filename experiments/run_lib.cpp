@@ -525,7 +525,8 @@ void reward_curves(const std::string& path, const std::string& title,
     series.push_back(std::move(s));
   }
   if (series.empty()) return;
-  const int W = 900, H = 450, L = 80, R = 30, T = 40, B = 50;
+  constexpr int kLegendW = 290;  // the legend's column at the right, where it covers no curve
+  const int W = 900 + kLegendW, H = 450, L = 80, R = 30 + kLegendW, T = 40, B = 50;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   auto X = [&](double e) { return L + int((e - e0) / std::max(1e-9, e1 - e0) * (W - L - R)); };
   auto Y = [&](double r) { return H - B - int((r - r0) / std::max(1e-9, r1 - r0) * (H - T - B)); };
@@ -533,19 +534,21 @@ void reward_curves(const std::string& path, const std::string& title,
     cv::putText(img, t, p, cv::FONT_HERSHEY_SIMPLEX, scale, c, 1, cv::LINE_AA);
   };
   cv::rectangle(img, cv::Point(L, T), cv::Point(W - R, H - B), cv::Scalar(0, 0, 0));
-  const cv::Scalar colors[] = {{200, 80, 0}, {0, 140, 0}, {0, 0, 210}, {160, 0, 160}, {0, 140, 200}, {90, 90, 90}};
+  // Ten distinguishable colours (BGR), so an experiment's runs (up to 7 in the ablation) never share one.
+  const cv::Scalar colors[] = {{200, 80, 0},  {0, 140, 0},   {0, 0, 210},    {160, 0, 160}, {0, 140, 200},
+                               {90, 90, 90},  {200, 200, 0}, {0, 90, 160},   {255, 120, 200}, {120, 200, 120}};
+  constexpr std::size_t kColors = sizeof colors / sizeof colors[0];
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
     for (std::size_t i = 1; i < s.ep.size(); ++i)
-      cv::line(img, {X(s.ep[i - 1]), Y(s.ret[i - 1])}, {X(s.ep[i]), Y(s.ret[i])}, colors[k % 6], 2, cv::LINE_AA);
+      cv::line(img, {X(s.ep[i - 1]), Y(s.ret[i - 1])}, {X(s.ep[i]), Y(s.ret[i])}, colors[k % kColors], 2, cv::LINE_AA);
   }
-  // Legend in a box at the lower right (returns rise over training, towards the upper right).
-  const int lw = 220, lh = 20 * int(series.size()) + 10, lx = W - R - lw - 8, ly = H - B - lh - 8;
-  cv::rectangle(img, {lx, ly}, {lx + lw, ly + lh}, cv::Scalar(255, 255, 255), cv::FILLED);
-  cv::rectangle(img, {lx, ly}, {lx + lw, ly + lh}, cv::Scalar(120, 120, 120));
+  const int lh = 20 * int(series.size()) + 10, lx = W - kLegendW - 10, ly = T;
+  cv::rectangle(img, {lx, ly}, {lx + kLegendW - 10, ly + lh}, cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(img, {lx, ly}, {lx + kLegendW - 10, ly + lh}, cv::Scalar(120, 120, 120));
   for (std::size_t k = 0; k < series.size(); ++k) {
     const int y = ly + 18 + 20 * int(k);
-    cv::line(img, {lx + 8, y - 4}, {lx + 38, y - 4}, colors[k % 6], 3, cv::LINE_AA);
+    cv::line(img, {lx + 8, y - 4}, {lx + 38, y - 4}, colors[k % kColors], 3, cv::LINE_AA);
     put(series[k].label, {lx + 46, y}, cv::Scalar(0, 0, 0));
   }
   char b[64];
