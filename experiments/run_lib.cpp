@@ -21,6 +21,7 @@
 #include "core/conventions.h"
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/hash.h"
 #include "experiments/cli_learn_util.h"
 #include "render/image_io.h"
 
@@ -104,8 +105,7 @@ namespace {
 // FNV-1a (64 bit) of a file's bytes: which checkpoint an evaluation record belongs to.
 std::string file_fingerprint(const std::string& path) {
   const std::string bytes = read_text(path);
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+  const std::uint64_t h = fnv1a64(bytes.data(), bytes.size());
   char b[32];
   std::snprintf(b, sizeof b, "%016llx-%zu", (unsigned long long)h, bytes.size());
   return b;

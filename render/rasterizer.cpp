@@ -17,6 +17,7 @@
 #include <immintrin.h>
 
 #include "core/error.h"
+#include "core/hash.h"
 
 namespace gradnav {
 
@@ -468,11 +469,8 @@ namespace {
 // Whether this process has not yet warned about clipping for this splat and these planes (and now has). The splat
 // is told by an FNV-1a hash of its means and opacities, computed here, on the rare path of a warning.
 bool first_clip_warning(const std::vector<const std::vector<float>*>& splat, float near_plane, float far_plane) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (const std::vector<float>* v : splat) {
-    const auto* b = reinterpret_cast<const unsigned char*>(v->data());
-    for (std::size_t i = 0; i < v->size() * sizeof(float); ++i) h = (h ^ b[i]) * 1099511628211ull;
-  }
+  std::uint64_t h = kFnv1aOffset;
+  for (const std::vector<float>* v : splat) h = fnv1a64(v->data(), v->size() * sizeof(float), h);
   static std::mutex mutex;
   static std::set<std::tuple<std::uint64_t, float, float>> said;
   const std::lock_guard<std::mutex> lock(mutex);
