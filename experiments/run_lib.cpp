@@ -196,13 +196,10 @@ bool read_evaluation(const std::string& dir, const std::string& key, EvalResult*
 }  // namespace
 
 EvalResult evaluate_or_reuse(LoadedPolicy& lp, const EvalOptions& options, const std::string& dir,
-                             const std::string& checkpoint, const std::string& metrics_csv, bool figures,
-                             bool* reused) {
+                             const std::string& checkpoint, const std::string& metrics_csv, bool figures) {
   const std::string key = evaluation_key(checkpoint, lp, options);
   EvalResult r;
-  const bool again = read_evaluation(dir, key, &r);
-  if (reused) *reused = again;
-  if (again) return r;
+  if (read_evaluation(dir, key, &r)) return r;
   fs::remove(dir + "/evaluated.txt");
   r = lp.evaluate(options);
   write_eval_report(dir, r, lp.nav(), checkpoint, metrics_csv, figures);

@@ -55,11 +55,10 @@ void write_eval_report(const std::string& out_dir, const EvalResult& result, con
 // `dir` holds the report of an earlier call for the same checkpoint file (by content), scene, seeds and drone
 // count, that evaluation read back instead of flown again: k, n, rewards and per-seed counts exactly, each drone's
 // summary, closest approaches and path from eval.csv / trajectories.csv, no frames. The record is `evaluated.txt`,
-// written last, so a run killed mid-report evaluates again. *reused says which happened. This is what makes a
+// written last, so a run killed mid-report evaluates again. This is what makes a
 // rerun of an experiment program cheap: finished trainings are not evaluated twice.
 EvalResult evaluate_or_reuse(LoadedPolicy& lp, const EvalOptions& options, const std::string& dir,
-                             const std::string& checkpoint, const std::string& metrics_csv, bool figures,
-                             bool* reused = nullptr);
+                             const std::string& checkpoint, const std::string& metrics_csv, bool figures);
 
 // The evaluation as videos (EvalOptions::video), returning the paths written: first_person.mp4, drone 0's RGB and
 // depth side by side with its time, waypoints reached and progress along the reference, in real time; and
