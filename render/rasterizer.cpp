@@ -28,6 +28,7 @@ constexpr float kAlphaMax = 0.99f;         // alpha clamp (3DGS)
 constexpr float kAlphaMin = 1.0f / 255.0f; // contributions below are skipped (3DGS)
 constexpr float kTransmittanceMin = 1e-4f; // early stop (3DGS)
 constexpr int kChunk = 128;                // Gaussians per spatial chunk for frustum culling
+constexpr std::size_t kBatch = 2048;       // splats binned and composited at a time, front to back
 
 // Spreads the low 21 bits of v to every third bit (Morton code helper).
 std::uint64_t spread3(std::uint64_t v) {
@@ -65,21 +66,37 @@ struct Lanes {
 // correction, valid for any sign). Inputs are clamped at -30: exp(-30) * opacity is far below the 1/255
 // cut, so results are unchanged, and no lane ever produces a denormal (denormal arithmetic in masked-off
 // lanes cost ~8x the whole kernel).
+// 2^f for f in [0, 1): the polynomial of fast_exp_lanes.
+template <typename VF>
+inline VF exp2_fraction(VF f) {
+  VF p = f * 1.535336188319500e-4f + 1.339887440266574e-3f;
+  p = p * f + 9.618437357674640e-3f;
+  p = p * f + 5.550332471162809e-2f;
+  p = p * f + 2.402264791363012e-1f;
+  p = p * f + 6.931472028550421e-1f;
+  return p * f + 1.0f;
+}
+
 template <int N>
 inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
   using vf = typename Lanes<N>::f;
   using vi = typename Lanes<N>::i;
+#if defined(__AVX512F__)
+  if constexpr (N == 16) {
+    // The same numbers in fewer instructions: the clamp as a max, floor by rounding, 2^i applied by scalef (exact
+    // for these normals).
+    const vf t = _mm512_max_ps(x, _mm512_set1_ps(-30.0f)) * 1.44269504088896341f;
+    const vf fl = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+    const vf f = t - fl;
+    return _mm512_scalef_ps(exp2_fraction(f), fl);
+  }
+#endif
   x = x < -30.0f ? vf{} - 30.0f : x;
   const vf t = x * 1.44269504088896341f;
   vi i = __builtin_convertvector(t, vi);
   i += (__builtin_convertvector(i, vf) > t);  // comparisons give -1 where true: truncation rounded up
   const vf f = t - __builtin_convertvector(i, vf);
-  vf p = f * 1.535336188319500e-4f + 1.339887440266574e-3f;
-  p = p * f + 9.618437357674640e-3f;
-  p = p * f + 5.550332471162809e-2f;
-  p = p * f + 2.402264791363012e-1f;
-  p = p * f + 6.931472028550421e-1f;
-  p = p * f + 1.0f;
+  const vf p = exp2_fraction(f);
   vi bits;
   std::memcpy(&bits, &p, sizeof bits);
   bits += i << 23;
@@ -259,6 +276,44 @@ inline void composite_step(const Splat2D& g, const RowSplat& rs, Lanes<kBlock>::
   st.D += g.depth * w;
 }
 
+#if defined(__AVX512F__)
+// Composites splat g into the blocks [first, last] of one block row (st: that row's states, xs: the pixel centres'
+// x of block `first`): composite_step's arithmetic, operation for operation, with the splat's values held in
+// registers across the blocks and each block's stop mask read once. Blocks whose pixels have all stopped are
+// skipped.
+// Returns how many of the blocks finished (all their pixels stopped) in this record.
+inline int composite_record(const Splat2D& g, const RowSplat& rs, __m512 xs, int first, int last, BlockState* st) {
+  const __m512 u = _mm512_set1_ps(g.u), hca = _mm512_set1_ps(rs.hca), opacity = _mm512_set1_ps(g.opacity);
+  const __m512 cr = _mm512_set1_ps(g.r), cg = _mm512_set1_ps(g.g), cb = _mm512_set1_ps(g.b),
+               cd = _mm512_set1_ps(g.depth);
+  const __m512 one = _mm512_set1_ps(1.0f), step = _mm512_set1_ps(float(kBlockW));
+  int finished = 0;
+  for (int bx = first; bx <= last; ++bx, xs = _mm512_add_ps(xs, step)) {
+    BlockState& b = st[bx];
+    const __mmask16 active = __mmask16(~b.done);
+    if (active == 0) continue;
+    const __m512 dx = _mm512_sub_ps(xs, u);
+    const __m512 power = _mm512_fnmadd_ps(rs.dyx, dx, _mm512_fnmadd_ps(_mm512_mul_ps(hca, dx), dx, rs.dyy));
+    const __m512 e = fast_exp_lanes<16>(power);
+    const __m512 a = _mm512_min_ps(_mm512_mul_ps(opacity, e), _mm512_set1_ps(kAlphaMax));  // = the clamp (no NaN)
+    const __m512 T = b.T;
+    const __m512 test_T = _mm512_mul_ps(T, _mm512_sub_ps(one, a));
+    const __mmask16 valid = _mm512_mask_cmp_ps_mask(active, a, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
+    const __mmask16 stop = _mm512_mask_cmp_ps_mask(valid, test_T, _mm512_set1_ps(kTransmittanceMin), _CMP_LT_OQ);
+    const __mmask16 add = valid & ~stop;
+    const __m512 w = _mm512_maskz_mul_ps(add, a, T);
+    b.T = _mm512_mask_mov_ps(T, add, test_T);
+    b.done |= stop;
+    finished += b.done == 0xffff;
+    b.R = _mm512_fmadd_ps(w, cr, b.R);
+    b.G = _mm512_fmadd_ps(w, cg, b.G);
+    b.B = _mm512_fmadd_ps(w, cb, b.B);
+    b.D = _mm512_fmadd_ps(w, cd, b.D);
+  }
+  return finished;
+}
+#endif
+
 // A splat's columns of blocks [first, last] in one block row.
 struct SpanRecord {
   std::uint32_t splat;
@@ -267,11 +322,12 @@ struct SpanRecord {
 
 // Per-thread scratch, reused across cameras, so a steady stream of renders allocates nothing.
 struct Scratch {
-  std::vector<Splat2D> splats, sorted;
+  std::vector<Splat2D> splats, sorted;  // projected; one batch of them in depth order
   std::vector<std::uint64_t> items, tmp_items;  // depth sort: (depth bits << 32) | splat index
   std::vector<SpanRecord> records;                // per block row, depth order
   std::vector<std::uint32_t> row_offset, row_fill;  // [blocks_y + 1], [blocks_y]
-  std::vector<BlockState> state;  // one block row
+  std::vector<BlockState> state;  // [blocks_y][blocks_x]
+  std::vector<int> row_open;      // [blocks_y]: blocks of the row whose pixels have not all stopped
   // Gaussians in the camera's view cone (1.3x the field of view, as the projection's clamp) but nearer than the
   // near plane or beyond the far plane: not drawn. Counted per camera for the one-time warning.
   std::size_t lost_near = 0, lost_far = 0;
@@ -570,92 +626,22 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     s.items.swap(s.tmp_items);
   }
 
-  // The splats themselves in depth order, so everything after walks them front to back in memory order.
-  s.sorted.resize(m);
-  for (std::size_t k = 0; k < m; ++k) s.sorted[k] = s.splats[std::uint32_t(s.items[k])];
-
-  // 3. Binning. Each splat gets one record per block row that its exact 1/255 support reaches (not its
-  // bounding rectangle): the range of block columns its rows' spans cover. Records are written in depth order
-  // into per-block-row lists sized beforehand from the rectangles, so every list is front to back.
+  // 3-4. Binning and compositing, in batches of kBatch splats front to back. Every block of the image keeps its
+  // transmittance and sums across the batches; a batch bins its splats into per-block-row lists, and each block row
+  // then composites its list. A block row whose pixels have all stopped takes no more records, and once every row
+  // has, the splats behind are never gathered or binned: in a dense scene most of them lie behind the first
+  // surface. Every pixel still sees its splats in depth order under the 3DGS rules, exactly the per-pixel loop.
   const int blocks_x = (W + kBlockW - 1) / kBlockW, blocks_y = (H + kBlockH - 1) / kBlockH;
-  s.row_offset.assign(blocks_y + 1, 0);
-  for (std::size_t k = 0; k < m; ++k) {  // the rectangle's block rows, as a difference array
-    const Splat2D& g = s.sorted[k];
-    ++s.row_offset[g.y0 / kBlockH];
-    --s.row_offset[(g.y1 - 1) / kBlockH + 1];
-  }
-  {
-    std::int64_t covering = 0, start = 0;  // splats whose rectangle covers the row; the row's first record
-    for (int r = 0; r <= blocks_y; ++r) {
-      covering += std::int32_t(s.row_offset[r]);
-      s.row_offset[r] = std::uint32_t(start);
-      start += covering;
-    }
-  }
-  s.records.resize(s.row_offset[blocks_y] + 1);  // + 1: the last record is written before it is counted
-  s.row_fill.assign(s.row_offset.begin(), s.row_offset.end() - 1);
-  // Widens each row's span by a hundredth of a pixel so that rounding in the span never drops a pixel that the
-  // alpha test would keep (extra pixels are harmless: the alpha test rejects them).
-  constexpr float kSpanMargin = 0.01f;
-  // Spans are computed for eight pixel rows at a time, whatever the block width.
-  using vf = Lanes<8>::f;
-  using vi = Lanes<8>::i;
-  const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
-  // Lanes kBlockH i .. kBlockH i + kBlockH - 1 of the row vector are block row i: the union of their spans is one
-  // shuffle away (two for blocks of four rows).
-  static_assert(kBlockH == 2 || kBlockH == 4, "the span union below takes blocks of two or four rows");
-  for (std::size_t k = 0; k < m; ++k) {
-    const Splat2D& g = s.sorted[k];
-    const float det_conic = g.ca * g.cc - g.cb * g.cb;
-    // Eight rows (8 / kBlockH block rows) at a time, from the first row of y0's block row: row y's pixel centres
-    // inside the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
-    for (int y_base = g.y0 & ~(kBlockH - 1); y_base < g.y1; y_base += 8) {
-      const vf ys = (float(y_base) + 0.5f) + lane_index;
-      const vf dy = ys - g.v;
-      const vf disc = g.ca * g.q - det_conic * dy * dy;
-      const vf half = sqrt_lanes<8>(disc > 0.0f ? disc : vf{}) * g.inv_ca;
-      const vf mid = g.u - g.cb * dy * g.inv_ca - 0.5f;
-      vf lo = mid - half - kSpanMargin, hi = mid + half + kSpanMargin;
-      lo = lo < 0.0f ? vf{} : (lo > float(W) ? vf{} + float(W) : lo);
-      hi = hi < -1.0f ? vf{} - 1.0f : (hi > float(W - 1) ? vf{} + float(W - 1) : hi);
-      const vi empty = (disc < 0.0f) | (ys < float(g.y0)) | (ys > float(g.y1));
-      vi a = -floor_lanes<8>(-lo), b = floor_lanes<8>(hi);
-      a = empty ? vi{} + W : a;
-      b = empty ? vi{} - 1 : b;
-      vi a_other = swap_lanes<1>(a), b_other = swap_lanes<1>(b);
-      a = a < a_other ? a : a_other;
-      b = b > b_other ? b : b_other;
-      if constexpr (kBlockH == 4) {
-        a_other = swap_lanes<2>(a), b_other = swap_lanes<2>(b);
-        a = a < a_other ? a : a_other;
-        b = b > b_other ? b : b_other;
-      }
-      const vi ba = a >> kBlockShift, bb = b >> kBlockShift;  // block columns (b >= -1 and -1 >> k = -1)
-      for (int r = 0; r < 8 / kBlockH && y_base + kBlockH * r < g.y1; ++r) {
-        const int row = y_base / kBlockH + r;
-        SpanRecord& rec = s.records[s.row_fill[row]];
-        rec.splat = std::uint32_t(k);
-        rec.first = std::int16_t(ba[kBlockH * r]);
-        rec.last = std::int16_t(bb[kBlockH * r]);
-        s.row_fill[row] += ba[kBlockH * r] <= bb[kBlockH * r];  // kept only if the span is not empty
-      }
-    }
-  }
-
-  // 4. Per block row, splat by splat in depth order: each record composites its splat into the blocks it
-  // covers, whose transmittance and sums stay in memory (a block row's state fits in the L1 cache), and blocks
-  // whose pixels have all stopped are skipped. Every pixel sees its splats in depth order under the 3DGS rules,
-  // exactly the per-pixel loop, kBlock pixels at a time.
   using bf = Lanes<kBlock>::f;
   bf lane_x, lane_y;
   for (int l = 0; l < kBlock; ++l) lane_x[l] = float(l % kBlockW), lane_y[l] = float(l / kBlockW);
-  const Eigen::Vector3f bg = opt.background;
-  s.state.resize(blocks_x);
+  s.state.resize(std::size_t(blocks_x) * blocks_y);
+  s.row_open.assign(blocks_y, blocks_x);
+  int rows_open = blocks_y;
   for (int by = 0; by < blocks_y; ++by) {
-    const float y0 = float(by * kBlockH);
-    const bf ys = (y0 + 0.5f) + lane_y;
+    const bf ys = (float(by * kBlockH) + 0.5f) + lane_y;
     for (int bx = 0; bx < blocks_x; ++bx) {
-      BlockState& st = s.state[bx];
+      BlockState& st = s.state[std::size_t(by) * blocks_x + bx];
       const bf xs = (float(bx * kBlockW) + 0.5f) + lane_x;
       st.T = bf{} + 1.0f;
       st.R = st.G = st.B = st.D = bf{};
@@ -668,18 +654,113 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
 #endif
       st.finished = false;
     }
-    const SpanRecord* rec1 = s.records.data() + s.row_fill[by];
-    for (const SpanRecord* r = s.records.data() + s.row_offset[by]; r != rec1; ++r) {
-      const Splat2D& g = s.sorted[r->splat];
-      const RowSplat rs = prepare_row(g, ys);
-      bf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
-      for (int bx = r->first; bx <= r->last; ++bx, xs += float(kBlockW)) {
-        BlockState& st = s.state[bx];
-        if (!st.finished) composite_step(g, rs, xs, st);
+  }
+  // Widens each row's span by a hundredth of a pixel so that rounding in the span never drops a pixel that the
+  // alpha test would keep (extra pixels are harmless: the alpha test rejects them).
+  constexpr float kSpanMargin = 0.01f;
+  // Lanes kBlockH i .. kBlockH i + kBlockH - 1 of the row vector are block row i: the union of their spans is one
+  // shuffle away (two for blocks of four rows).
+  static_assert(kBlockH == 2 || kBlockH == 4, "the span union below takes blocks of two or four rows");
+  for (std::size_t k0 = 0; k0 < m && rows_open > 0; k0 += kBatch) {
+    const std::size_t nb = std::min(m - k0, kBatch);
+    s.sorted.resize(nb);
+    for (std::size_t k = 0; k < nb; ++k) s.sorted[k] = s.splats[std::uint32_t(s.items[k0 + k])];
+
+    // Binning: one record per block row that a splat's exact 1/255 support reaches (not its bounding rectangle),
+    // the range of block columns its rows' spans cover, written in depth order into per-block-row lists sized
+    // beforehand from the rectangles.
+    s.row_offset.assign(blocks_y + 1, 0);
+    for (std::size_t k = 0; k < nb; ++k) {  // the rectangle's block rows, as a difference array
+      const Splat2D& g = s.sorted[k];
+      ++s.row_offset[g.y0 / kBlockH];
+      --s.row_offset[(g.y1 - 1) / kBlockH + 1];
+    }
+    {
+      std::int64_t covering = 0, start = 0;  // splats whose rectangle covers the row; the row's first record
+      for (int r = 0; r <= blocks_y; ++r) {
+        covering += std::int32_t(s.row_offset[r]);
+        s.row_offset[r] = std::uint32_t(start);
+        start += covering;
       }
     }
+    s.records.resize(s.row_offset[blocks_y] + 1);  // + 1: the last record is written before it is counted
+    s.row_fill.assign(s.row_offset.begin(), s.row_offset.end() - 1);
+    // Spans are computed for eight pixel rows at a time, whatever the block width.
+    using vf = Lanes<8>::f;
+    using vi = Lanes<8>::i;
+    const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
+    for (std::size_t k = 0; k < nb; ++k) {
+      const Splat2D& g = s.sorted[k];
+      const float det_conic = g.ca * g.cc - g.cb * g.cb;
+      // Eight rows (8 / kBlockH block rows) at a time, from the first row of y0's block row: row y's pixel centres
+      // inside the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
+      for (int y_base = g.y0 & ~(kBlockH - 1); y_base < g.y1; y_base += 8) {
+        const vf ys = (float(y_base) + 0.5f) + lane_index;
+        const vf dy = ys - g.v;
+        const vf disc = g.ca * g.q - det_conic * dy * dy;
+        const vf half = sqrt_lanes<8>(disc > 0.0f ? disc : vf{}) * g.inv_ca;
+        const vf mid = g.u - g.cb * dy * g.inv_ca - 0.5f;
+        vf lo = mid - half - kSpanMargin, hi = mid + half + kSpanMargin;
+        lo = lo < 0.0f ? vf{} : (lo > float(W) ? vf{} + float(W) : lo);
+        hi = hi < -1.0f ? vf{} - 1.0f : (hi > float(W - 1) ? vf{} + float(W - 1) : hi);
+        const vi empty = (disc < 0.0f) | (ys < float(g.y0)) | (ys > float(g.y1));
+        vi a = -floor_lanes<8>(-lo), b = floor_lanes<8>(hi);
+        a = empty ? vi{} + W : a;
+        b = empty ? vi{} - 1 : b;
+        vi a_other = swap_lanes<1>(a), b_other = swap_lanes<1>(b);
+        a = a < a_other ? a : a_other;
+        b = b > b_other ? b : b_other;
+        if constexpr (kBlockH == 4) {
+          a_other = swap_lanes<2>(a), b_other = swap_lanes<2>(b);
+          a = a < a_other ? a : a_other;
+          b = b > b_other ? b : b_other;
+        }
+        const vi ba = a >> kBlockShift, bb = b >> kBlockShift;  // block columns (b >= -1 and -1 >> k = -1)
+        for (int r = 0; r < 8 / kBlockH && y_base + kBlockH * r < g.y1; ++r) {
+          const int row = y_base / kBlockH + r;
+          SpanRecord& rec = s.records[s.row_fill[row]];
+          rec.splat = std::uint32_t(k);
+          rec.first = std::int16_t(ba[kBlockH * r]);
+          rec.last = std::int16_t(bb[kBlockH * r]);
+          // Kept only if the span is not empty and the row still has pixels to composite.
+          s.row_fill[row] += (ba[kBlockH * r] <= bb[kBlockH * r]) & (s.row_open[row] > 0);
+        }
+      }
+    }
+
+    // Compositing, block row by block row (a row's state fits in the L1 cache), splat by splat in depth order:
+    // each record composites its splat into the blocks it covers; blocks whose pixels have all stopped are skipped.
+    for (int by = 0; by < blocks_y; ++by) {
+      if (s.row_open[by] == 0) continue;
+      const bf ys = (float(by * kBlockH) + 0.5f) + lane_y;
+      BlockState* row_state = s.state.data() + std::size_t(by) * blocks_x;
+      int open = s.row_open[by];
+      const SpanRecord* rec1 = s.records.data() + s.row_fill[by];
+      for (const SpanRecord* r = s.records.data() + s.row_offset[by]; r != rec1 && open > 0; ++r) {
+        const Splat2D& g = s.sorted[r->splat];
+        const RowSplat rs = prepare_row(g, ys);
+        bf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
+#if defined(__AVX512F__)
+        open -= composite_record(g, rs, xs, r->first, r->last, row_state);
+#else
+        for (int bx = r->first; bx <= r->last; ++bx, xs += float(kBlockW)) {
+          BlockState& st = row_state[bx];
+          if (!st.finished) {
+            composite_step(g, rs, xs, st);
+            open -= st.finished;
+          }
+        }
+#endif
+      }
+      s.row_open[by] = open;
+      rows_open -= open == 0;
+    }
+  }
+
+  const Eigen::Vector3f bg = opt.background;
+  for (int by = 0; by < blocks_y; ++by) {
     for (int bx = 0; bx < blocks_x; ++bx) {
-      const BlockState& st = s.state[bx];
+      const BlockState& st = s.state[std::size_t(by) * blocks_x + bx];
       for (int l = 0; l < kBlock; ++l) {
         const int x = bx * kBlockW + l % kBlockW, y = by * kBlockH + l / kBlockW;
         if (x >= W || y >= H) continue;

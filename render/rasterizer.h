@@ -1,11 +1,12 @@
 // CPU 3D Gaussian Splatting forward pass (Kerbl et al. 2023), batched over camera poses.
 //
 // Per camera: frustum culling; EWA projection of each 3D covariance with the 0.3-pixel low-pass dilation;
-// view-dependent colour from SH (degree 0-3); one depth sort; binning of each splat into the pixel blocks
-// that its exact 1/255 support reaches, row by row; front-to-back alpha compositing, one block per SIMD
-// register (4x4 pixels on AVX-512 machines, 4x2 on AVX2/SSE ones), with alpha clamped to 0.99,
-// contributions below 1/255 skipped, early stop once the transmittance falls below 1e-4. Every pixel sees the same splats in the same order as in the per-pixel
-// definition of 3DGS, so the binning and block shape change only speed, never a pixel.
+// view-dependent colour from SH (degree 0-3); one depth sort; then, a batch of splats at a time front to back,
+// binning of each splat into the pixel blocks that its exact 1/255 support reaches, row by row, and alpha
+// compositing, one block per SIMD register (4x4 pixels on AVX-512 machines, 4x2 on AVX2/SSE ones), with alpha
+// clamped to 0.99, contributions below 1/255 skipped, early stop once the transmittance falls below 1e-4 (and no
+// more batches once every pixel has stopped). Every pixel sees the same splats in the same order as in the
+// per-pixel definition of 3DGS, so the batches, binning and block shape change only speed, never a pixel.
 //
 // Outputs per camera, row-major [height, width] (row 0 = top), in ImageBatch:
 //   rgb   [N, H, W, 3]  composited colour + T_final * background

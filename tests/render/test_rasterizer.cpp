@@ -83,7 +83,7 @@ ImageBatch brute_force(const GaussianCloud& cloud, const PinholeCamera& cam, con
   return out;
 }
 
-GaussianCloud random_cloud(int n, int sh_degree, unsigned seed) {
+GaussianCloud random_cloud(int n, int sh_degree, unsigned seed, float max_opacity = 0.99f) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> U(0.0f, 1.0f);
   GaussianCloud c;
@@ -92,7 +92,7 @@ GaussianCloud random_cloud(int n, int sh_degree, unsigned seed) {
     const Eigen::Vector3f mean(1.0f + 5.0f * U(rng), -2.0f + 4.0f * U(rng), -1.2f + 2.4f * U(rng));
     const Eigen::Vector3f scale(0.02f + 0.3f * U(rng), 0.02f + 0.3f * U(rng), 0.005f + 0.1f * U(rng));
     const Eigen::Quaternionf q = Eigen::Quaternionf(U(rng) - 0.5f, U(rng) - 0.5f, U(rng) - 0.5f, U(rng) - 0.5f).normalized();
-    c.add(mean, scale, q, 0.05f + 0.94f * U(rng), Eigen::Vector3f(U(rng), U(rng), U(rng)));
+    c.add(mean, scale, q, 0.05f + (max_opacity - 0.05f) * U(rng), Eigen::Vector3f(U(rng), U(rng), U(rng)));
     for (int k = 1; k < c.num_sh_coeffs(); ++k)
       for (int ch = 0; ch < 3; ++ch) c.sh[(i * c.num_sh_coeffs() + k) * 3 + ch] = 0.4f * (U(rng) - 0.5f);
   }
@@ -143,6 +143,32 @@ TEST_CASE("rasterizer matches the brute-force oracle on random scenes", "[raster
     // The scene is not trivially empty.
     if (width > 8) CHECK(*std::max_element(oracle.alpha.begin(), oracle.alpha.end()) > 0.9f);
   }
+}
+
+TEST_CASE("a scene of several batches of splats matches the oracle, where pixels stop early and where they do not",
+          "[rasterizer]") {
+  // The renderer bins and composites 2,048 splats at a time, front to back, and gathers no more once every pixel
+  // has stopped: over 6,000 faint Gaussians in view are more than three batches, and some pixels reach the 1e-4
+  // stop while others still take splats from the last batch.
+  const PinholeCamera cam = PinholeCamera::paper_drone(48, 27);
+  const GaussianCloud cloud = random_cloud(8000, 0, 21u, 0.25f);
+  const SplatRenderer renderer(cloud);
+  const Eigen::Isometry3d T_WC = camera_looking_along_x(Eigen::Vector3d(-0.5, 0.0, 0.0));
+  RenderReport report;
+  RenderOptions opt;
+  opt.report = &report;
+  const ImageBatch tiled = renderer.render(cam, {T_WC}, opt);
+  const ImageBatch oracle = brute_force(cloud, cam, T_WC);
+  REQUIRE(report.in_view > 3 * 2048);
+  CHECK(max_abs_diff(tiled.rgb, oracle.rgb) < 2e-3f);
+  CHECK(max_abs_diff(tiled.alpha, oracle.alpha) < 2e-3f);
+  float dmax = 0.0f;
+  for (std::size_t p = 0; p < oracle.depth.size(); ++p) dmax = std::max(dmax, std::abs(tiled.depth[p] - oracle.depth[p]));
+  CHECK(dmax < 5e-3f);
+  const auto stopped = std::count_if(oracle.alpha.begin(), oracle.alpha.end(), [](float a) { return a > 1.0f - 2e-4f; });
+  INFO(stopped << " of " << oracle.alpha.size() << " pixels stopped");
+  CHECK(stopped > 0);
+  CHECK(stopped < long(oracle.alpha.size()));
 }
 
 TEST_CASE("a Gaussian just outside the image still reaches the edge pixels through the 0.3 px dilation",
