@@ -603,26 +603,40 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
 
   // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
   // ties keep the Morton order, so the result does not depend on anything but the inputs.
+  static_assert(3 * 11 >= 32, "three 11-bit digits cover any key range");
   const std::size_t m = s.splats.size();
-  // Key and index travel in one 64-bit word, so each pass scatters one array.
+  // Key and index travel in one 64-bit word, so each pass scatters one array. The keys are sorted as offsets from
+  // the smallest (the same order), in as few digits of at most 11 bits as their range needs: a camera's depths
+  // span ~26 bits, so three passes over 512 buckets rather than 2,048.
   s.items.resize(m);
   s.tmp_items.resize(m);
+  std::uint32_t key_min = ~0u, key_max = 0;
   for (std::size_t i = 0; i < m; ++i) {
     std::uint32_t key;
     std::memcpy(&key, &s.splats[i].depth, 4);
+    key_min = std::min(key_min, key);
+    key_max = std::max(key_max, key);
     s.items[i] = std::uint64_t(key) << 32 | std::uint32_t(i);
   }
-  // The three digits' histograms in one pass; a digit that all keys share is skipped (order kept).
-  static_assert(3 * 11 >= 32, "three 11-bit digits cover the key");
-  std::array<std::array<std::uint32_t, 2049>, 3> count{};
-  for (std::size_t i = 0; i < m; ++i)
-    for (int d = 0; d < 3; ++d) ++count[d][((s.items[i] >> (32 + 11 * d)) & 2047u) + 1];
-  for (int d = 0; d < 3; ++d) {
-    const int shift = 32 + 11 * d;
-    if (m == 0 || count[d][((s.items[0] >> shift) & 2047u) + 1] == m) continue;
+  const std::uint32_t range = m ? key_max - key_min : 0;
+  const int key_bits = range ? 32 - __builtin_clz(range) : 0;
+  const int passes = (key_bits + 10) / 11, digit_bits = passes ? (key_bits + passes - 1) / passes : 0;
+  const std::uint64_t digit_mask = (std::uint64_t(1) << digit_bits) - 1;
+  const std::uint64_t offset = std::uint64_t(key_min) << 32;
+  // The digits' histograms in one pass; a digit that all keys share is skipped (order kept).
+  std::array<std::array<std::uint32_t, 2049>, 3> count;
+  for (int d = 0; d < passes; ++d) std::fill_n(count[d].begin(), digit_mask + 2, 0u);
+  for (std::size_t i = 0; i < m; ++i) {
+    const std::uint64_t item = s.items[i] - offset;
+    s.items[i] = item;
+    for (int d = 0; d < passes; ++d) ++count[d][((item >> (32 + digit_bits * d)) & digit_mask) + 1];
+  }
+  for (int d = 0; d < passes; ++d) {
+    const int shift = 32 + digit_bits * d;
+    if (count[d][((s.items[0] >> shift) & digit_mask) + 1] == m) continue;
     std::uint32_t* c = count[d].data();
-    for (int b = 0; b < 2048; ++b) c[b + 1] += c[b];
-    for (std::size_t i = 0; i < m; ++i) s.tmp_items[c[(s.items[i] >> shift) & 2047u]++] = s.items[i];
+    for (std::uint64_t b = 0; b < digit_mask + 1; ++b) c[b + 1] += c[b];
+    for (std::size_t i = 0; i < m; ++i) s.tmp_items[c[(s.items[i] >> shift) & digit_mask]++] = s.items[i];
     s.items.swap(s.tmp_items);
   }
 
