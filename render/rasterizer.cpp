@@ -705,6 +705,21 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
     for (std::size_t k = 0; k < nb; ++k) {
       const Splat2D& g = s.sorted[k];
+      const int row0 = g.y0 / kBlockH, row1 = (g.y1 - 1) / kBlockH;
+      const int col0 = g.x0 >> kBlockShift, col1 = (g.x1 - 1) >> kBlockShift;
+      if (row1 - row0 < 3 && col1 - col0 < 3) {
+        // A small splat (a rectangle within 2 x 2 blocks): its rectangle's blocks, without the per-row spans. The
+        // blocks that the spans would leave out hold no pixel where alpha reaches 1/255 (the alpha test rejects
+        // all of theirs), so this changes no pixel and saves the span arithmetic for most splats of a distant view.
+        for (int row = row0; row <= row1; ++row) {
+          SpanRecord& rec = s.records[s.row_fill[row]];
+          rec.splat = std::uint32_t(k);
+          rec.first = std::int16_t(col0);
+          rec.last = std::int16_t(col1);
+          s.row_fill[row] += s.row_open[row] > 0;
+        }
+        continue;
+      }
       const float det_conic = g.ca * g.cc - g.cb * g.cb;
       // Eight rows (8 / kBlockH block rows) at a time, from the first row of y0's block row: row y's pixel centres
       // inside the support, ca dx^2 + 2 cb dy dx + (cc dy^2 - q) <= 0.
