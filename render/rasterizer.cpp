@@ -322,7 +322,8 @@ struct SpanRecord {
 
 // Per-thread scratch, reused across cameras, so a steady stream of renders allocates nothing.
 struct Scratch {
-  std::vector<Splat2D> splats, sorted;  // projected; one batch of them in depth order
+  std::vector<Splat2D> splats, sorted;  // projected (the first num_splats of splats); one batch in depth order
+  std::size_t num_splats = 0;
   std::vector<std::uint64_t> items, tmp_items;  // depth sort: (depth bits << 32) | splat index
   std::vector<SpanRecord> records;                // per block row, depth order
   std::vector<std::uint32_t> row_offset, row_fill;  // [blocks_y + 1], [blocks_y]
@@ -421,10 +422,12 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, S
   const vf y0 = clampv(-floorv(clampv(-(v - ry - 0.5f), -k.H - 1, k.H + 1)), 0.0f, k.H);
   const vf y1 = clampv(floorv(clampv(v + ry - 0.5f, -2.0f, k.H + 1)) + 1.0f, 0.0f, k.H);
   valid &= (x0 < x1) & (y0 < y1);
+  if (s.num_splats + N > out.size()) out.resize(std::max<std::size_t>(2 * out.size(), 4096));
+  Splat2D* next = out.data() + s.num_splats;
   for (int l = 0; l < N; ++l) {
     if (!valid[l]) continue;
     const std::size_t j = j0 + l;
-    Splat2D g;
+    Splat2D& g = *next++;
     g.u = u[l];
     g.v = v[l];
     const float idet = 1.0f / det[l];
@@ -450,8 +453,8 @@ void SplatRenderer::Impl::project_block(std::size_t j0, const CameraConsts& k, S
     g.x1 = std::int16_t(x1[l]);
     g.y0 = std::int16_t(y0[l]);
     g.y1 = std::int16_t(y1[l]);
-    out.push_back(g);
   }
+  s.num_splats = std::size_t(next - out.data());
 }
 
 SplatRenderer::SplatRenderer(const GaussianCloud& cloud) : impl_(std::make_unique<Impl>()) {
@@ -575,7 +578,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   cam_consts.W = float(W), cam_consts.H = float(H);
 
   // 1. Cull chunks against the frustum, project the Gaussians of the others 16 at a time.
-  s.splats.clear();
+  s.num_splats = 0;
   s.lost_near = s.lost_far = s.in_view = 0;
   s.near_lanes = s.far_lanes = s.view_lanes = Lanes<kProjLanes>::i{};
   const std::size_t n = px.size();
@@ -604,7 +607,7 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   // 2. Depth order: LSD radix sort (stable) on the depth's float bits (positive floats sort as integers);
   // ties keep the Morton order, so the result does not depend on anything but the inputs.
   static_assert(3 * 11 >= 32, "three 11-bit digits cover any key range");
-  const std::size_t m = s.splats.size();
+  const std::size_t m = s.num_splats;
   // Key and index travel in one 64-bit word, so each pass scatters one array. The keys are sorted as offsets from
   // the smallest (the same order), in as few digits of at most 11 bits as their range needs: a camera's depths
   // span ~26 bits, so three passes over 512 buckets rather than 2,048.
