@@ -789,23 +789,32 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     }
   }
 
+  // Out: the block's values for all lanes at once, then its rows' pixels that lie in the image.
   const Eigen::Vector3f bg = opt.background;
   for (int by = 0; by < blocks_y; ++by) {
     for (int bx = 0; bx < blocks_x; ++bx) {
       const BlockState& st = s.state[std::size_t(by) * blocks_x + bx];
-      for (int l = 0; l < kBlock; ++l) {
-        const int x = bx * kBlockW + l % kBlockW, y = by * kBlockH + l / kBlockW;
-        if (x >= W || y >= H) continue;
-        const std::size_t p = std::size_t(y) * W + x;
-        const float Tf = st.T[l];
-        if (rgb) {
-          rgb[3 * p + 0] = st.R[l] + Tf * bg.x();
-          rgb[3 * p + 1] = st.G[l] + Tf * bg.y();
-          rgb[3 * p + 2] = st.B[l] + Tf * bg.z();
-        }
-        const float acc = 1.0f - Tf;
-        if (depth) depth[p] = acc > 0.0f ? st.D[l] / acc : 0.0f;
-        if (alpha) alpha[p] = acc;
+      const bf acc = 1.0f - st.T;
+      alignas(64) float R[kBlock], G[kBlock], B[kBlock], D[kBlock], A[kBlock];
+      const bf r = st.R + st.T * bg.x(), g = st.G + st.T * bg.y(), b = st.B + st.T * bg.z();
+      const bf d = acc > 0.0f ? st.D / (acc > 0.0f ? acc : bf{} + 1.0f) : bf{};
+      std::memcpy(R, &r, sizeof r);
+      std::memcpy(G, &g, sizeof g);
+      std::memcpy(B, &b, sizeof b);
+      std::memcpy(D, &d, sizeof d);
+      std::memcpy(A, &acc, sizeof acc);
+      const int nx = std::min(kBlockW, W - bx * kBlockW);
+      for (int ly = 0; ly < kBlockH && by * kBlockH + ly < H; ++ly) {
+        const std::size_t p0 = std::size_t(by * kBlockH + ly) * W + bx * kBlockW;
+        const int l0 = ly * kBlockW;
+        if (rgb)
+          for (int lx = 0; lx < nx; ++lx) {
+            rgb[3 * (p0 + lx) + 0] = R[l0 + lx];
+            rgb[3 * (p0 + lx) + 1] = G[l0 + lx];
+            rgb[3 * (p0 + lx) + 2] = B[l0 + lx];
+          }
+        if (depth) std::memcpy(depth + p0, D + l0, sizeof(float) * nx);
+        if (alpha) std::memcpy(alpha + p0, A + l0, sizeof(float) * nx);
       }
     }
   }
