@@ -215,7 +215,6 @@ using BlockMask = Lanes<kBlock>::i;
 struct BlockState {
   Lanes<kBlock>::f T, R, G, B, D;
   BlockMask done;  // set where the pixel stopped (or lies outside the image)
-  bool finished;   // every pixel stopped
 };
 
 // One splat prepared for the blocks of one block row (pixel centre rows ys): the dy terms of its exponent,
@@ -241,47 +240,12 @@ inline RowSplat prepare_row(const Splat2D& g, Lanes<kBlock>::f ys) {
   return {dyy, dyx, 0.5f * g.ca};
 }
 
-// Composites splat g (prepared for the block's row) into the block whose pixel centres' x are xs[l], with
-// the 3DGS rules.
-inline void composite_step(const Splat2D& g, const RowSplat& rs, Lanes<kBlock>::f xs, BlockState& st) {
-  using vf = Lanes<kBlock>::f;
-  const vf dx = xs - g.u;
-  const vf power = rs.dyy - rs.hca * dx * dx - rs.dyx * dx;
-  vf a = g.opacity * fast_exp_lanes<kBlock>(power);
-  a = a < kAlphaMax ? a : vf{} + kAlphaMax;
-  const vf T = st.T;
-  const vf test_T = T * (1.0f - a);
-#if defined(__AVX512F__)
-  // The same rules on mask registers: no mask is ever widened into a vector.
-  const __mmask16 valid = _mm512_mask_cmp_ps_mask(__mmask16(~st.done), a, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
-  const __mmask16 stop = _mm512_mask_cmp_ps_mask(valid, test_T, _mm512_set1_ps(kTransmittanceMin), _CMP_LT_OQ);
-  const __mmask16 add = valid & ~stop;
-  const vf w = _mm512_maskz_mul_ps(add, a, T);
-  st.T = _mm512_mask_mov_ps(T, add, test_T);
-  st.done |= stop;
-  st.finished = st.done == 0xffff;
-#else
-  using vi = Lanes<kBlock>::i;
-  const vi valid = ~st.done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
-  const vi stop = valid & (test_T < kTransmittanceMin);
-  const vi add = valid & ~stop;
-  const vf w = bit_select(add, a * T, vf{});
-  st.T = bit_select(add, test_T, T);
-  st.done |= stop;
-  st.finished = all_set(st.done);
-#endif
-  st.R += g.r * w;
-  st.G += g.g * w;
-  st.B += g.b * w;
-  st.D += g.depth * w;
-}
-
-#if defined(__AVX512F__)
-// Composites splat g into the blocks [first, last] of one block row (st: that row's states, xs: the pixel centres'
-// x of block `first`): composite_step's arithmetic, operation for operation, with the splat's values held in
-// registers across the blocks and each block's stop mask read once. Blocks whose pixels have all stopped are
-// skipped.
+// Composites splat g, prepared for one block row, into the row's blocks [first, last] (st: that row's states; xs:
+// the pixel centres' x of block `first`) with the 3DGS rules; blocks whose pixels have all stopped are skipped.
 // Returns how many of the blocks finished (all their pixels stopped) in this record.
+#if defined(__AVX512F__)
+// On mask registers (no mask is ever widened into a vector), with the splat's values held in registers across
+// the blocks.
 inline int composite_record(const Splat2D& g, const RowSplat& rs, __m512 xs, int first, int last, BlockState* st) {
   const __m512 u = _mm512_set1_ps(g.u), hca = _mm512_set1_ps(rs.hca), opacity = _mm512_set1_ps(g.opacity);
   const __m512 cr = _mm512_set1_ps(g.r), cg = _mm512_set1_ps(g.g), cb = _mm512_set1_ps(g.b),
@@ -309,6 +273,36 @@ inline int composite_record(const Splat2D& g, const RowSplat& rs, __m512 xs, int
     b.G = _mm512_fmadd_ps(w, cg, b.G);
     b.B = _mm512_fmadd_ps(w, cb, b.B);
     b.D = _mm512_fmadd_ps(w, cd, b.D);
+  }
+  return finished;
+}
+#else
+// The same arithmetic, operation for operation, with masks as vectors of -1 / 0 lanes.
+inline int composite_record(const Splat2D& g, const RowSplat& rs, Lanes<kBlock>::f xs, int first, int last,
+                            BlockState* st) {
+  using vf = Lanes<kBlock>::f;
+  using vi = Lanes<kBlock>::i;
+  int finished = 0;
+  for (int bx = first; bx <= last; ++bx, xs += float(kBlockW)) {
+    BlockState& b = st[bx];
+    if (all_set(b.done)) continue;
+    const vf dx = xs - g.u;
+    const vf power = rs.dyy - rs.hca * dx * dx - rs.dyx * dx;
+    vf a = g.opacity * fast_exp_lanes<kBlock>(power);
+    a = a < kAlphaMax ? a : vf{} + kAlphaMax;
+    const vf T = b.T;
+    const vf test_T = T * (1.0f - a);
+    const vi valid = ~b.done & (a >= kAlphaMin);  // power <= 0 always: the conic is positive definite
+    const vi stop = valid & (test_T < kTransmittanceMin);
+    const vi add = valid & ~stop;
+    const vf w = bit_select(add, a * T, vf{});
+    b.T = bit_select(add, test_T, T);
+    b.done |= stop;
+    finished += all_set(b.done);
+    b.R += g.r * w;
+    b.G += g.g * w;
+    b.B += g.b * w;
+    b.D += g.depth * w;
   }
   return finished;
 }
@@ -669,7 +663,6 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
 #else
       st.done = (xs > float(W)) | (ys > float(H));
 #endif
-      st.finished = false;
     }
   }
   // Widens each row's span by a hundredth of a pixel so that rounding in the span never drops a pixel that the
@@ -771,18 +764,8 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
       for (const SpanRecord* r = s.records.data() + s.row_offset[by]; r != rec1 && open > 0; ++r) {
         const Splat2D& g = s.sorted[r->splat];
         const RowSplat rs = prepare_row(g, ys);
-        bf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
-#if defined(__AVX512F__)
+        const bf xs = (float(r->first * kBlockW) + 0.5f) + lane_x;  // exact: small half-integers
         open -= composite_record(g, rs, xs, r->first, r->last, row_state);
-#else
-        for (int bx = r->first; bx <= r->last; ++bx, xs += float(kBlockW)) {
-          BlockState& st = row_state[bx];
-          if (!st.finished) {
-            composite_step(g, rs, xs, st);
-            open -= st.finished;
-          }
-        }
-#endif
       }
       s.row_open[by] = open;
       rows_open -= open == 0;
