@@ -85,10 +85,12 @@ inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
   if constexpr (N == 16) {
     // The same numbers in fewer instructions: the clamp as a max, floor by rounding, 2^i applied by scalef (exact
     // for these normals).
-    const vf t = _mm512_max_ps(x, _mm512_set1_ps(-30.0f)) * 1.44269504088896341f;
-    const vf fl = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+    // The masked forms with all lanes set: the plain ones' undefined source makes GCC 12 warn.
+    const vf t = _mm512_mask_max_ps(x, 0xffff, x, _mm512_set1_ps(-30.0f)) * 1.44269504088896341f;
+    const vf fl = _mm512_mask_roundscale_ps(t, 0xffff, t, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
     const vf f = t - fl;
-    return _mm512_scalef_ps(exp2_fraction(f), fl);
+    const vf p = exp2_fraction(f);
+    return _mm512_mask_scalef_ps(p, 0xffff, p, fl);
   }
 #endif
   x = x < -30.0f ? vf{} - 30.0f : x;
@@ -259,7 +261,8 @@ inline int composite_record(const Splat2D& g, const RowSplat& rs, __m512 xs, int
     const __m512 dx = _mm512_sub_ps(xs, u);
     const __m512 power = _mm512_fnmadd_ps(rs.dyx, dx, _mm512_fnmadd_ps(_mm512_mul_ps(hca, dx), dx, rs.dyy));
     const __m512 e = fast_exp_lanes<16>(power);
-    const __m512 a = _mm512_min_ps(_mm512_mul_ps(opacity, e), _mm512_set1_ps(kAlphaMax));  // = the clamp (no NaN)
+    const __m512 oe = _mm512_mul_ps(opacity, e);
+    const __m512 a = _mm512_mask_min_ps(oe, 0xffff, oe, _mm512_set1_ps(kAlphaMax));  // = the clamp (no NaN)
     const __m512 T = b.T;
     const __m512 test_T = _mm512_mul_ps(T, _mm512_sub_ps(one, a));
     const __mmask16 valid = _mm512_mask_cmp_ps_mask(active, a, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
