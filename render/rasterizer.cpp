@@ -61,11 +61,6 @@ struct Lanes {
   typedef std::int32_t i __attribute__((vector_size(4 * N)));
 };
 
-// exp(x) on N lanes, branch-free: 2^(x log2 e) split into integer and fraction, a degree-6 polynomial for
-// 2^f (relative error < 1e-5), the exponent assembled in the float's bits (floor by truncation and a
-// correction, valid for any sign). Inputs are clamped at -30: exp(-30) * opacity is far below the 1/255
-// cut, so results are unchanged, and no lane ever produces a denormal (denormal arithmetic in masked-off
-// lanes cost ~8x the whole kernel).
 // 2^f for f in [0, 1): the polynomial of fast_exp_lanes.
 template <typename VF>
 inline VF exp2_fraction(VF f) {
@@ -77,6 +72,11 @@ inline VF exp2_fraction(VF f) {
   return p * f + 1.0f;
 }
 
+// exp(x) on N lanes, branch-free: 2^(x log2 e) split into integer and fraction, a degree-6 polynomial for
+// 2^f (relative error < 1e-5), the exponent assembled in the float's bits (floor by truncation and a
+// correction, valid for any sign). Inputs are clamped at -30: exp(-30) * opacity is far below the 1/255
+// cut, so results are unchanged, and no lane ever produces a denormal (denormal arithmetic in masked-off
+// lanes cost ~8x the whole kernel).
 template <int N>
 inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
   using vf = typename Lanes<N>::f;
@@ -84,8 +84,7 @@ inline typename Lanes<N>::f fast_exp_lanes(typename Lanes<N>::f x) {
 #if defined(__AVX512F__)
   if constexpr (N == 16) {
     // The same numbers in fewer instructions: the clamp as a max, floor by rounding, 2^i applied by scalef (exact
-    // for these normals).
-    // The masked forms with all lanes set: the plain ones' undefined source makes GCC 12 warn.
+    // for these normals). The masked forms with all lanes set: the plain ones' undefined source makes GCC 12 warn.
     const vf t = _mm512_mask_max_ps(x, 0xffff, x, _mm512_set1_ps(-30.0f)) * 1.44269504088896341f;
     const vf fl = _mm512_mask_roundscale_ps(t, 0xffff, t, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
     const vf f = t - fl;
@@ -643,8 +642,8 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
   // 3-4. Binning and compositing, in batches of kBatch splats front to back. Every block of the image keeps its
   // transmittance and sums across the batches; a batch bins its splats into per-block-row lists, and each block row
   // then composites its list. A block row whose pixels have all stopped takes no more records, and once every row
-  // has, the splats behind are never gathered or binned: in a dense scene most of them lie behind the first
-  // surface. Every pixel still sees its splats in depth order under the 3DGS rules, exactly the per-pixel loop.
+  // has, the splats behind are never gathered or binned (in these rooms that is rare before the last batch: the
+  // batches pay mainly by keeping the gathered splats and records in cache). Every pixel still sees its splats in depth order under the 3DGS rules, exactly the per-pixel loop.
   const int blocks_x = (W + kBlockW - 1) / kBlockW, blocks_y = (H + kBlockH - 1) / kBlockH;
   using bf = Lanes<kBlock>::f;
   bf lane_x, lane_y;
@@ -702,21 +701,24 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
     using vf = Lanes<8>::f;
     using vi = Lanes<8>::i;
     const vf lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
+    // Appends splat k's record for block columns [first, last] of `row`; kept only if `keep` and the row still has
+    // pixels to composite (written either way: the slot is the row's next, or the spare one at the end).
+    const auto add_record = [&s](int row, std::size_t k, int first, int last, bool keep) {
+      SpanRecord& rec = s.records[s.row_fill[row]];
+      rec.splat = std::uint32_t(k);
+      rec.first = std::int16_t(first);
+      rec.last = std::int16_t(last);
+      s.row_fill[row] += keep & (s.row_open[row] > 0);
+    };
     for (std::size_t k = 0; k < nb; ++k) {
       const Splat2D& g = s.sorted[k];
       const int row0 = g.y0 / kBlockH, row1 = (g.y1 - 1) / kBlockH;
       const int col0 = g.x0 >> kBlockShift, col1 = (g.x1 - 1) >> kBlockShift;
       if (row1 - row0 < 3 && col1 - col0 < 3) {
-        // A small splat (a rectangle within 2 x 2 blocks): its rectangle's blocks, without the per-row spans. The
+        // A small splat (a rectangle within 3 x 3 blocks): its rectangle's blocks, without the per-row spans. The
         // blocks that the spans would leave out hold no pixel where alpha reaches 1/255 (the alpha test rejects
         // all of theirs), so this changes no pixel and saves the span arithmetic for most splats of a distant view.
-        for (int row = row0; row <= row1; ++row) {
-          SpanRecord& rec = s.records[s.row_fill[row]];
-          rec.splat = std::uint32_t(k);
-          rec.first = std::int16_t(col0);
-          rec.last = std::int16_t(col1);
-          s.row_fill[row] += s.row_open[row] > 0;
-        }
+        for (int row = row0; row <= row1; ++row) add_record(row, k, col0, col1, true);
         continue;
       }
       const float det_conic = g.ca * g.cc - g.cb * g.cb;
@@ -744,15 +746,8 @@ void SplatRenderer::Impl::render_one(const PinholeCamera& cam, const Eigen::Isom
           b = b > b_other ? b : b_other;
         }
         const vi ba = a >> kBlockShift, bb = b >> kBlockShift;  // block columns (b >= -1 and -1 >> k = -1)
-        for (int r = 0; r < 8 / kBlockH && y_base + kBlockH * r < g.y1; ++r) {
-          const int row = y_base / kBlockH + r;
-          SpanRecord& rec = s.records[s.row_fill[row]];
-          rec.splat = std::uint32_t(k);
-          rec.first = std::int16_t(ba[kBlockH * r]);
-          rec.last = std::int16_t(bb[kBlockH * r]);
-          // Kept only if the span is not empty and the row still has pixels to composite.
-          s.row_fill[row] += (ba[kBlockH * r] <= bb[kBlockH * r]) & (s.row_open[row] > 0);
-        }
+        for (int r = 0; r < 8 / kBlockH && y_base + kBlockH * r < g.y1; ++r)  // kept if the span is not empty
+          add_record(y_base / kBlockH + r, k, ba[kBlockH * r], bb[kBlockH * r], ba[kBlockH * r] <= bb[kBlockH * r]);
       }
     }
 
